@@ -1,0 +1,89 @@
+"""P1 — conventional planar bi-rotor in the sagittal x–z plane (spec §4, thesis §2.1).
+
+z is up, theta1 is the body pitch (counter-clockwise positive), rotor 2 sits on the +x side.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .parameters import G, TABLE_4_1
+from .spec import ModelSpec
+
+STATE_NAMES = ("x", "z", "theta1", "x_dot", "z_dot", "theta1_dot")
+INPUT_NAMES = ("F1", "F2")
+EOM_PARAMS = ("M", "I_M", "L", "g")
+
+
+def equations():
+    """Symbolic state derivative, in STATE_NAMES order (sympy expressions)."""
+    import sympy as sp
+
+    x, z, th, xd, zd, thd = sp.symbols(STATE_NAMES)
+    F1, F2 = sp.symbols(INPUT_NAMES)
+    M, I_M, L, g = sp.symbols(EOM_PARAMS)
+    thrust = F1 + F2
+    return [
+        xd,
+        zd,
+        thd,
+        -thrust * sp.sin(th) / M,
+        thrust * sp.cos(th) / M - g,
+        (F2 - F1) * L / 2 / I_M,
+    ]
+
+
+def default_params(preset: str) -> dict[str, float]:
+    p = {k: TABLE_4_1[k] for k in ("M", "I_M", "L", "m", "K_T", "omega_max")}
+    p["g"] = G
+    return p
+
+
+def design_params(params: dict[str, float], preset: str, overrides: dict) -> dict[str, float]:
+    """Parameters of the model the controllers are designed on.
+
+    The thesis designed its conventional bi-rotor on M + m = 2.25 kg with the inertia scaled
+    by the same factor, 0.06375 kg·m², but simulated the bare 1.5 kg body (spec §19 E1): only
+    that pairing reproduces (4.2), (6.4) and Tables 6.2/6.3.
+    """
+    d = dict(params)
+    if preset == "thesis":
+        d["M"] = params["M"] + params["m"]
+        d["I_M"] = params["I_M"] * (params["M"] + params["m"]) / params["M"]
+    d["M"] = overrides.get("design_M", d["M"])
+    d["I_M"] = overrides.get("design_I_M", d["I_M"])
+    return d
+
+
+def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+    half = params["M"] * params["g"] / 2.0
+    return np.zeros(6), np.array([half, half])
+
+
+def singularity(x: np.ndarray, params: dict[str, float]) -> str | None:
+    # The body can flip in simulation; beyond ±90° the thrust points down and the
+    # linear controllers lose any meaning.
+    if abs(x[2]) >= math.pi / 2:
+        return f"theta1 = {math.degrees(x[2]):.1f}° reached ±90° (body turned sideways)"
+    return None
+
+
+SPEC = ModelSpec(
+    name="birotor",
+    title="Planar bi-rotor (P1)",
+    state_names=STATE_NAMES,
+    input_names=INPUT_NAMES,
+    angle_states=("theta1",),
+    rate_states=("theta1_dot",),
+    eom_params=EOM_PARAMS,
+    extra_params=("design_M", "design_I_M"),
+    equations=equations,
+    default_params=default_params,
+    design_params=design_params,
+    hover=hover,
+    singularity=singularity,
+    rotor_inputs=("F1", "F2"),
+    planar=True,
+)
