@@ -62,12 +62,8 @@ def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(6), np.array([half, half])
 
 
-def singularity(x: np.ndarray, params: dict[str, float]) -> str | None:
-    # The body can flip in simulation; beyond ±90° the thrust points down and the
-    # linear controllers lose any meaning.
-    if abs(x[2]) >= math.pi / 2:
-        return f"theta1 = {math.degrees(x[2]):.1f}° reached ±90° (body turned sideways)"
-    return None
+# Beyond ±90° the thrust points down and the linear controllers lose any meaning.
+VALID_RANGES = (("theta1", -math.pi / 2, math.pi / 2, "the body turned sideways"),)
 
 
 SPEC = ModelSpec(
@@ -83,7 +79,7 @@ SPEC = ModelSpec(
     default_params=default_params,
     design_params=design_params,
     hover=hover,
-    singularity=singularity,
+    valid_ranges=VALID_RANGES,
     rotor_inputs=("F1", "F2"),
     planar=True,
 )

@@ -84,15 +84,11 @@ def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     return x_e, np.array([half, half, 0.0])
 
 
-def singularity(x: np.ndarray, params: dict[str, float]) -> str | None:
-    if abs(x[2]) >= math.pi / 2:
-        return f"theta1 = {math.degrees(x[2]):.1f}° reached ±90° (body turned sideways)"
-    if not (-math.pi / 2 < x[3] < 3 * math.pi / 2):
-        return (
-            f"theta2 = {math.degrees(x[3]):.1f}° left (-90°, 270°): the appendage swung over "
-            "the top (enable the joint stop or weight the appendage states)"
-        )
-    return None
+VALID_RANGES = (
+    ("theta1", -math.pi / 2, math.pi / 2, "the body turned sideways"),
+    ("theta2", -math.pi / 2, 3 * math.pi / 2,
+     "the appendage swung over the top (enable the joint stop or weight the appendage states)"),
+)
 
 
 SPEC = ModelSpec(
@@ -108,7 +104,7 @@ SPEC = ModelSpec(
     default_params=default_params,
     design_params=design_params,
     hover=hover,
-    singularity=singularity,
+    valid_ranges=VALID_RANGES,
     rotor_inputs=("F1", "F2"),
     planar=True,
     appendage_states=("theta2", "theta2_dot"),

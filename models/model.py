@@ -110,9 +110,18 @@ class Model:
         return zoh(A, B, Ts, d)
 
     # -- plant checks ------------------------------------------------------------------
-    def singularity(self, x: np.ndarray) -> str | None:
-        """Why the state is beyond the model's meaningful range, or None."""
-        return self.spec.singularity(x, self.params)
+    def singularity(self, states: np.ndarray) -> str | None:
+        """Why a state (n,) or any row of states (m, n) is beyond the model's meaningful
+        range, or None."""
+        states = np.atleast_2d(states)
+        for name, lo, hi, why in self.spec.valid_ranges:
+            v = states[:, self.state_index(name)]
+            bad = np.nonzero((v <= lo) | (v >= hi))[0]
+            if bad.size:
+                value = math.degrees(v[bad[0]])
+                return (f"{name} = {value:.1f}° left ({math.degrees(lo):.0f}°, "
+                        f"{math.degrees(hi):.0f}°): {why}")
+        return None
 
     def joint_stops(self) -> tuple[tuple[int, int, float, float, int], ...]:
         """(angle index, rate index, lower, upper, torque-input index) of active joint stops."""

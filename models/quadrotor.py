@@ -98,16 +98,11 @@ def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(12), np.array([params["M"] * params["g"], 0.0, 0.0, 0.0])
 
 
-def euler_singularity(phi: float, theta: float) -> str | None:
-    if abs(theta) >= math.pi / 2 - 1e-3:
-        return f"theta = {math.degrees(theta):.1f}° reached the Euler-angle singularity at ±90°"
-    if abs(phi) >= math.pi / 2:
-        return f"phi = {math.degrees(phi):.1f}° reached ±90° (vehicle on its side)"
-    return None
-
-
-def singularity(x: np.ndarray, params: dict[str, float]) -> str | None:
-    return euler_singularity(x[3], x[4])
+_EDGE = math.pi / 2 - 1e-3
+VALID_RANGES = (
+    ("theta", -_EDGE, _EDGE, "the Euler-angle singularity at ±90°"),
+    ("phi", -math.pi / 2, math.pi / 2, "the vehicle is on its side"),
+)
 
 
 SPEC = ModelSpec(
@@ -123,7 +118,7 @@ SPEC = ModelSpec(
     default_params=default_params,
     design_params=design_params,
     hover=hover,
-    singularity=singularity,
+    valid_ranges=VALID_RANGES,
     rotor_inputs=("U1", "U2", "U3", "U4"),
     planar=False,
 )

@@ -13,7 +13,8 @@ import math
 import numpy as np
 
 from .parameters import G, TABLE_4_1
-from .quadrotor import attitude_equations, euler_singularity, rotor_speed_sum, thrust_in_earth
+from .quadrotor import VALID_RANGES as _Q1_RANGES
+from .quadrotor import attitude_equations, rotor_speed_sum, thrust_in_earth
 from .spec import ModelSpec
 
 STATE_NAMES = (
@@ -84,12 +85,10 @@ def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(16), np.array([(params["M"] + params["m"]) * params["g"], 0, 0, 0, 0, 0.0])
 
 
-def singularity(x: np.ndarray, params: dict[str, float]) -> str | None:
-    reason = euler_singularity(x[3], x[4])
-    if reason is None and abs(x[6]) >= math.pi / 2 - 1e-3:
-        reason = (f"phi_a = {math.degrees(x[6]):.1f}° reached the gimbal singularity at ±90° "
-                  "(enable the joint stop or weight the appendage states, spec E15)")
-    return reason
+VALID_RANGES = _Q1_RANGES + (
+    ("phi_a", -math.pi / 2 + 1e-3, math.pi / 2 - 1e-3, "the gimbal singularity at ±90° "
+     "(enable the joint stop or weight the appendage states, spec E15)"),
+)
 
 
 SPEC = ModelSpec(
@@ -105,7 +104,7 @@ SPEC = ModelSpec(
     default_params=default_params,
     design_params=design_params,
     hover=hover,
-    singularity=singularity,
+    valid_ranges=VALID_RANGES,
     rotor_inputs=("U1", "U2", "U3", "U4"),
     planar=False,
     appendage_states=("phi_a", "theta_a", "phi_a_dot", "theta_a_dot"),

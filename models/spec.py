@@ -28,8 +28,9 @@ class ModelSpec:
         Plant parameters, and those of the model the controllers are designed on.
     hover(params) -> (x_e, u_e)
         The hover trim.
-    singularity(x, params) -> reason or None
-        Whether a state has reached a point where the model stops meaning anything.
+    valid_ranges
+        (state, lower, upper, why): open intervals outside which the model stops meaning
+        anything (a singularity, a flipped body).
     """
 
     name: str
@@ -44,7 +45,7 @@ class ModelSpec:
     default_params: Callable[[str], dict]
     design_params: Callable[[dict, str, dict], dict]
     hover: Callable[[dict], tuple[np.ndarray, np.ndarray]]
-    singularity: Callable[[np.ndarray, dict], str | None]
+    valid_ranges: tuple[tuple[str, float, float, str], ...]
     rotor_inputs: tuple[str, ...]
     planar: bool
     appendage_states: tuple[str, ...] = ()

@@ -1,0 +1,77 @@
+"""Linear-quadratic regulators: continuous (the thesis' gains, E8), discrete, scaled.
+
+The law is regulation about a set point, u = u_e − K (x − x_ref), with u_e the plant's
+hover trim (spec §11.1).
+"""
+
+from __future__ import annotations
+
+
+import control as ct
+import numpy as np
+
+from models import ConfigError, zoh
+
+from .weights import check_weights
+
+
+def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
+             *, Ts: float | None = None) -> np.ndarray:
+    """Infinite-horizon LQR gain K (k, n) for ẋ = A x + B u (Ts None) or its ZOH sample.
+
+    Parameters
+    ----------
+    A : (n, n), B : (n, k)
+        Continuous model, e.g. the hover linearization of the design model.
+    Q : (n, n), R : (k, k)
+        Weights; Q ⪰ 0, R ≻ 0 (checked by :func:`check_weights`).
+    Ts : float, optional
+        If given, design a discrete LQR (DARE) on the ZOH model with this sample time (s).
+    """
+    check_weights(Q, R)
+    try:
+        if Ts:
+            d = zoh(A, B, Ts)
+            K, _, _ = ct.dlqr(d.Ad, d.Bd, Q, R)
+        else:
+            K, _, _ = ct.lqr(A, B, Q, R)
+    except Exception as exc:  # python-control raises several types for a failed Riccati solve
+        raise ConfigError("weights", "no stabilizing LQR gain exists for these weights "
+                          f"(the design is not stabilizable/detectable: {exc})") from None
+    K = np.asarray(K)
+    if not np.all(np.isfinite(K)):
+        raise ConfigError("weights", "the Riccati solution is not finite for these weights")
+    return K
+
+
+class LQR:
+    """State feedback u = u_e − K (x − x_ref), saturated by the plant.
+
+    Parameters
+    ----------
+    K : (k, n) array
+    x_ref : (n,) array
+        Set point (SI); a step is a set point away from the initial state.
+    u_e : (k,) array
+        Feed-forward trim, the plant's hover input.
+    sample_time : float or None
+        None: the law acts continuously (the thesis' Simulink loops). A number: the
+        input is computed every ``sample_time`` seconds and held (ZOH).
+    """
+
+    def __init__(self, K: np.ndarray, x_ref: np.ndarray, u_e: np.ndarray,
+                 sample_time: float | None = None) -> None:
+        self.K = np.asarray(K, float)
+        self.x_ref = np.asarray(x_ref, float)
+        self.u_e = np.asarray(u_e, float)
+        self.sample_time = sample_time
+
+    def law(self, x: np.ndarray) -> np.ndarray:
+        """The continuous law, x (n,) → u (k,)."""
+        return self.u_e - self.K @ (x - self.x_ref)
+
+    def step(self, t: float, x: np.ndarray) -> np.ndarray:
+        return self.u_e - self.K @ (np.asarray(x) - self.x_ref)
+
+    def stats(self) -> dict:
+        return {}

@@ -1,0 +1,137 @@
+"""Closing the loop: a controller driving a plant over a time span.
+
+The controller protocol is small so that LQR, MPC and the planner's tracker all fit:
+
+* ``sample_time``: seconds between control updates, or None for a continuous law;
+* ``law(x) -> u`` (numpy) for a continuous law, ``step(t, x) -> u`` for a sampled one;
+* ``stats() -> dict``: anything worth recording (solver figures, fallbacks).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from models.plant import Divergence, Plant, divergence_reason
+
+
+class Cancelled(Exception):
+    """A newer request superseded this run."""
+
+
+@dataclass
+class SimResult:
+    """A closed-loop run.
+
+    Attributes
+    ----------
+    t : (m,) array, s
+    x : (m, n) array, states in model order, SI
+    u : (m, k) array, the input applied to the plant at each t (after saturation)
+    status : {"ok", "diverged", "cancelled", "failed"}
+    reason : str
+        Why a run ended early ("" when ok).
+    stats : dict
+        The controller's own record (solver times, fallbacks, …).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    status: str = "ok"
+    reason: str = ""
+    stats: dict = field(default_factory=dict)
+
+
+def _checker(plant: Plant, cancel: threading.Event | None,
+             progress: Callable[[float], None] | None, duration: float):
+    model = plant.model
+
+    def check(t: float, states: np.ndarray) -> None:
+        if cancel is not None and cancel.is_set():
+            raise Cancelled()
+        reason = divergence_reason(model, states, singular=plant.kind == "nonlinear")
+        if reason:
+            raise Divergence(t, reason)
+        if progress is not None:
+            progress(min(1.0, t / duration))
+
+    return check
+
+
+def simulate(plant: Plant, controller, x0: np.ndarray, duration: float, *,
+             output_dt: float = 0.01, cancel: threading.Event | None = None,
+             progress: Callable[[float], None] | None = None) -> SimResult:
+    """Run ``controller`` on ``plant`` from ``x0`` for ``duration`` seconds.
+
+    Parameters
+    ----------
+    output_dt : float
+        Spacing of the returned samples (s). Sampled controllers need
+        ``sample_time / output_dt`` to be a whole number; it is rounded otherwise.
+    cancel : threading.Event, optional
+        Set it from another thread to stop the run; the result then has status
+        ``"cancelled"`` and the part computed so far.
+    progress : callable, optional
+        Called with the fraction done, at most every chunk/sample.
+    """
+    n_out = int(round(duration / output_dt))
+    t = np.linspace(0.0, n_out * output_dt, n_out + 1)
+    check = _checker(plant, cancel, progress, duration)
+    x0 = np.asarray(x0, float)
+    reason = divergence_reason(plant.model, x0)
+    if reason:
+        return SimResult(t[:1], x0[None, :], np.zeros((1, plant.model.n_inputs)), "failed",
+                         f"initial state: {reason}")
+    status, why = "ok", ""
+    if controller.sample_time is None:
+        law = controller.law
+        try:
+            x = plant.run_continuous(x0, law, t, check)
+        except (Divergence, Cancelled) as exc:
+            x = exc.states
+            status, why = _ended(exc)
+        u = plant.saturate_array(np.array([law(row) for row in x]))
+    else:
+        x, u, status, why = _run_sampled(plant, controller, x0, t, output_dt, check)
+    stats = controller.stats()
+    return SimResult(t[:len(x)], x, u, status, why, stats)
+
+
+def _ended(exc: Exception) -> tuple[str, str]:
+    if isinstance(exc, Cancelled):
+        return "cancelled", "cancelled by a newer request"
+    return "diverged", f"t = {exc.t:.2f} s: {exc.reason}"
+
+
+def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):
+    Ts = controller.sample_time
+    per = max(1, int(round(Ts / output_dt)))
+    h = Ts / per
+    xs = [x0.tolist()]
+    us = []
+    x = x0.tolist()
+    k = 0
+    status, why = "ok", ""
+    while len(xs) < len(t):
+        try:
+            u = plant.saturate(np.asarray(controller.step(k * Ts, np.array(x)), float).tolist())
+            if not all(math.isfinite(v) for v in u):
+                raise Divergence(k * Ts, "the controller returned a non-finite input")
+            for _ in range(per):
+                if len(xs) == len(t):
+                    break
+                x = plant.hold(x, u, h, substeps=max(1, round(h / 0.01)))
+                xs.append(x)
+                us.append(u)
+            k += 1
+            check(k * Ts, np.array(xs[-per:]))
+        except (Divergence, Cancelled) as exc:
+            status, why = _ended(exc)
+            break
+    us.append(us[-1] if us else plant.saturate([0.0] * plant.model.n_inputs))
+    return np.array(xs), np.array(us[:len(xs)]), status, why
