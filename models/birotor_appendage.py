@@ -68,6 +68,7 @@ def default_params(preset: str) -> dict[str, float]:
     p["g"] = G
     p["joint_reaction"] = 0.0 if preset == "thesis" else 1.0
     p["joint_stop"] = 0.0
+    p["joint_stop_kinematic"] = 0.0
     p["theta2_min"] = math.pi / 6
     p["theta2_max"] = 5 * math.pi / 6
     return p

@@ -138,6 +138,9 @@ class Model:
         return f"Model({self.name!r}, preset={self.preset!r})"
 
 
+BOOLEAN_PARAMS = ("joint_reaction", "joint_stop", "joint_stop_kinematic")
+
+
 def build(spec: ModelSpec, preset: str = "thesis", **overrides: float) -> Model:
     """Bind parameters to a model; see :func:`models.get`."""
     if preset not in PRESETS:
@@ -152,9 +155,9 @@ def build(spec: ModelSpec, preset: str = "thesis", **overrides: float) -> Model:
             value = float(value)
         if not isinstance(value, (int, float)) or not math.isfinite(value):
             raise ConfigError(f"params.{key}", f"must be a finite number, got {value!r}")
-        if key in ("joint_reaction", "joint_stop") and value not in (0, 1):
+        if key in BOOLEAN_PARAMS and value not in (0, 1):
             raise ConfigError(f"params.{key}", "must be true or false (1 or 0)")
-        if key not in ("joint_reaction", "joint_stop", "theta2_min", "theta2_max") and value <= 0:
+        if key not in BOOLEAN_PARAMS + ("theta2_min", "theta2_max") and value <= 0:
             raise ConfigError(f"params.{key}", f"must be > 0, got {value!r}")
     plant_overrides = {k: float(v) for k, v in overrides.items() if not k.startswith("design_")}
     params.update(plant_overrides)

@@ -12,7 +12,9 @@ Two integrators, chosen by what the loop needs:
 
 With a joint stop enabled both use 1 ms RK4 steps: the stop is an inelastic contact
 (position clamped, an impulse along the joint-torque direction removes the approach
-velocity) and a locked joint while the load pushes into the stop.
+velocity) and a locked joint while the load pushes into the stop — the stop acts through
+the same generalized-force direction as the joint torque, so it is felt by the body exactly
+as the torque is. ``joint_stop_kinematic`` replaces this by a plain clamp of angle and rate.
 """
 
 from __future__ import annotations
@@ -67,6 +69,7 @@ class Plant:
         self._lo, self._hi = np.array(self.lower), np.array(self.upper)
         self._bounded = bool(np.isfinite(self._lo).any() or np.isfinite(self._hi).any())
         self.stops = model.joint_stops()
+        self.kinematic_stop = bool(model.params.get("joint_stop_kinematic", 0.0))
         self.n = model.n_states
         if kind == "linear":
             x_e, u_e = model.hover()
@@ -87,6 +90,8 @@ class Plant:
     def derivative(self, x: list, u: list) -> list:
         """ẋ with a locked joint where the load pushes the appendage into its stop."""
         xd = self._f(x, u)
+        if self.kinematic_stop:
+            return xd
         for ia, ir, lo, hi, itau in self.stops:
             at_lo = x[ia] <= lo + 1e-9 and x[ir] <= 1e-9 and xd[ir] < 0
             at_hi = x[ia] >= hi - 1e-9 and x[ir] >= -1e-9 and xd[ir] > 0
@@ -103,13 +108,19 @@ class Plant:
         return xd
 
     def _impact(self, x: list, u: list) -> list:
-        """Inelastic contact: clamp the angle, cancel the approach speed by an impulse."""
+        """Inelastic contact: clamp the angle, cancel the approach speed by an impulse.
+
+        With ``joint_stop_kinematic`` the angle and its rate are only clamped: no
+        constraint force or impulse reaches the other coordinates (a plain projection).
+        """
         for ia, ir, lo, hi, itau in self.stops:
             limit = lo if x[ia] < lo else hi if x[ia] > hi else None
             if limit is None:
                 continue
             x[ia] = limit
-            if (limit == lo and x[ir] < 0) or (limit == hi and x[ir] > 0):
+            if self.kinematic_stop:
+                x[ir] = max(x[ir], 0.0) if limit == lo else min(x[ir], 0.0)
+            elif (limit == lo and x[ir] < 0) or (limit == hi and x[ir] > 0):
                 probe = list(u)
                 probe[itau] += 1.0
                 base = self._f(x, u)

@@ -72,6 +72,7 @@ def default_params(preset: str) -> dict[str, float]:
     p["I_px"] = p["I_py"] = p["m"] * p["l"] ** 2
     p["joint_reaction"] = 0.0 if preset == "thesis" else 1.0
     p["joint_stop"] = 0.0
+    p["joint_stop_kinematic"] = 0.0
     p["appendage_angle_max"] = math.pi / 3
     return p
 

@@ -3,11 +3,14 @@
 * ``overshoot_pct`` — peak beyond the set point in the direction of the step, in percent
   of the step size |r − y(0)| (python-control's ``step_info`` on the normalized response).
 * ``settling_time`` — first time after which the response stays within 2 % of the step
-  size around the set point (MATLAB ``stepinfo`` default, which the thesis used).
+  size around the set point (MATLAB ``stepinfo`` default, which the thesis used); for a
+  signal that starts at its set point (no step), within 2 % of its largest deviation.
 * ``steady_state_error_pct`` — |y(T) − r| at the end of the run, in percent of the step.
 * ``zero_crossing_first`` / ``zero_crossing_last`` — first and last sign change of
-  y − r (linearly interpolated). The thesis says "first" but its numbers are the last (E10).
-* ``peak_min`` / ``peak_max`` — extreme values (SI; ``_deg`` variants for angles).
+  y − r (linearly interpolated), counting only changes between excursions beyond 2 % of
+  max |y − r|. The thesis says "first" but its numbers are the last (E10).
+* ``peak_min`` / ``peak_max`` / ``abs_max`` — extreme values (SI; ``_deg`` variants for
+  angles).
 * ``cost_integral`` — ∫₀ᵀ (eᵀQe + ūᵀRū) dt with e = x − x_ref, ū = u − u_e (trapezoid);
   ``cost_mean`` = cost_integral / T. Not the thesis' J, which cannot be reproduced (E10).
 * ``thrust_effort`` — ∫ Σ |F_i − F_e| dt over the rotor inputs (N·s), and
@@ -24,17 +27,26 @@ import numpy as np
 SETTLING_BAND = 0.02
 
 
-def crossings(t: np.ndarray, e: np.ndarray) -> list[float]:
-    """Times where e changes sign (linear interpolation between samples)."""
-    s = np.sign(e)
-    nz = np.nonzero(s)[0]
+def crossings(t: np.ndarray, e: np.ndarray, band: float = 0.0) -> list[float]:
+    """Times where e changes sign, linearly interpolated between samples.
+
+    With ``band`` > 0 only sign changes between excursions beyond ±band count, so that
+    numerical ripple around zero at the end of a run is not taken for a crossing.
+    """
+    raw = []
+    for a in range(len(e) - 1):
+        if e[a] == 0.0 or e[a] * e[a + 1] < 0.0:
+            if e[a] != e[a + 1]:
+                raw.append(float(t[a] - e[a] * (t[a + 1] - t[a]) / (e[a + 1] - e[a])))
+    if band <= 0.0:
+        return raw
+    big = np.nonzero(np.abs(e) > band)[0]
     out = []
-    for a, b in zip(nz[:-1], nz[1:]):
-        if s[a] != s[b]:
-            if b == a + 1:
-                out.append(float(t[a] - e[a] * (t[b] - t[a]) / (e[b] - e[a])))
-            else:  # touched zero exactly in between
-                out.append(float(t[(a + b) // 2]))
+    for a, b in zip(big[:-1], big[1:]):
+        if np.sign(e[a]) != np.sign(e[b]):
+            between = [c for c in raw if t[a] <= c <= t[b]]
+            if between:
+                out.append(between[0])
     return out
 
 
@@ -42,10 +54,12 @@ def step_metrics(t: np.ndarray, y: np.ndarray, r: float) -> dict[str, float | No
     """Step-response figures of one signal y(t) towards the set point r."""
     y0 = float(y[0])
     step = r - y0
-    cross = crossings(t, y - r)
+    e = y - r
+    cross = crossings(t, e, band=SETTLING_BAND * float(np.abs(e).max()))
     out: dict[str, float | None] = {
         "peak_min": float(y.min()),
         "peak_max": float(y.max()),
+        "abs_max": float(np.abs(y).max()),
         "final": float(y[-1]),
         "zero_crossing_first": cross[0] if cross else None,
         "zero_crossing_last": cross[-1] if cross else None,
@@ -54,15 +68,24 @@ def step_metrics(t: np.ndarray, y: np.ndarray, r: float) -> dict[str, float | No
         "steady_state_error_pct": None,
     }
     if abs(step) < 1e-9:
+        # Regulation with no step: settle to 2 % of the largest deviation instead.
+        dev = np.abs(e)
+        if dev.max() > 0:
+            outside = np.nonzero(dev > SETTLING_BAND * dev.max())[0]
+            if outside[-1] + 1 < len(t):
+                out["settling_time"] = float(t[outside[-1] + 1])
         return out
     normalized = (y - y0) / step
+    out["steady_state_error_pct"] = float(100.0 * abs(y[-1] - r) / abs(step))
+    if normalized.max() < 0.9:  # never rose: step_info needs a 10–90 % rise
+        out["overshoot_pct"] = 0.0
+        return out
     info = ct.step_info(normalized, t, final_output=1.0, SettlingTimeThreshold=SETTLING_BAND)
     out["overshoot_pct"] = float(info["Overshoot"])
     settled = info["SettlingTime"]
     out["settling_time"] = None if settled is None or not math.isfinite(settled) else float(settled)
     if out["settling_time"] is not None and np.abs(normalized - 1.0)[-1] >= SETTLING_BAND:
         out["settling_time"] = None  # never settled within the run
-    out["steady_state_error_pct"] = float(100.0 * abs(y[-1] - r) / abs(step))
     return out
 
 

@@ -1,0 +1,666 @@
+"""Linear MPC and adaptive MPC (A-MPC) on OSQP (spec §12, §13).
+
+One sparse QP (:mod:`controllers.qp`) is set up once per controller. Every step then only
+writes numbers into it:
+
+* ``mode="mpc"``: the hover model is fixed; a step updates q, l, u (the measured state,
+  the last input) — no refactorization;
+* ``mode="ampc"``: the design model is re-linearized at (x(k), u(k−1)) with its affine
+  term, ZOH-discretized and used over the whole horizon (MATLAB adaptive-MPC semantics,
+  spec §13); the new Ad/Bd values are written in place into the constraint matrix's data
+  array through a precomputed index map and passed to OSQP with ``update(Ax=...)``;
+* ``mode="ampc_ltv"``: like ``ampc`` but every stage i is re-linearized at the previous
+  plan's (x̂(k+i), û(k+i)) (not in the thesis).
+
+Each solve is warm-started from the previous solution shifted one stage. A solve that does
+not end "solved" is handled in this order: if hard state bounds are present and
+``soften_on_infeasible``, solve again with them softened (spec §14.4); else apply the
+previous plan shifted (at most ``Nc`` times in a row); else a saturated LQR input. All of
+it is counted in :meth:`MPC.stats`.
+
+The prediction model is ``model.design`` (the thesis' design model, E1/E7), placed so that
+its hover is reached at the plant's trim ``u_e``: MPC uses the design model's hover
+Jacobians in deviation from (x_e, u_e), exactly as the thesis' LQR does; A-MPC evaluates
+the design model at u + (u_e,design − u_e). When the design model is the plant, both are
+the plain linearization.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any, Iterable, Mapping, Sequence
+
+import numpy as np
+import osqp
+from scipy.linalg import expm, solve_discrete_are
+
+from models import ConfigError, Model, zoh
+from models.parameters import TS
+
+from .lqr import lqr_gain
+from .qp import HorizonQP, Layout, reachability
+from .weights import spans
+
+MODES = ("mpc", "ampc", "ampc_ltv")
+
+OSQP_SETTINGS: dict[str, Any] = {
+    "eps_abs": 1e-4,
+    "eps_rel": 1e-4,
+    "max_iter": 4000,
+    "polishing": False,
+    "warm_starting": True,
+    "verbose": False,
+    "solver_type": "direct",
+    "check_termination": 10,
+    "scaling": 10,
+}
+"""Defaults; ``time_limit`` is added as 0.4·Ts (a solve must end well inside a sample)."""
+
+_PI = math.pi
+_INF = math.inf
+
+THESIS_MPC: dict[str, dict[str, Any]] = {
+    # Table 6.4 (planar) and Table 6.7 (3-D) [T]; outputs are the full state in model order.
+    # The quadrotors' output weights are not printed: spec §12.3 [R] defaults.
+    "birotor": {
+        "Np": 45, "Nc": 6,
+        "u_min": (0.0, 0.0), "u_max": (30.0, 30.0),
+        "y_min": (-30.0, -30.0, -_PI / 3, -_INF, -_INF, -_INF),
+        "y_max": (30.0, 30.0, _PI / 3, _INF, _INF, _INF),
+        "input_weights": (1.0, 1.0),
+        "input_rate_weights": (0.1, 0.1),
+        "output_weights": (1.0, 1.0, 10.0, 1.0, 1.0, 1.0),
+    },
+    "birotor_appendage": {
+        "Np": 45, "Nc": 10,
+        "u_min": (0.0, 0.0, -5.0), "u_max": (30.0, 30.0, 5.0),
+        "y_min": (-30.0, -30.0, -_PI / 3, _PI / 6, -_INF, -_INF, -_INF, -_INF),
+        "y_max": (30.0, 30.0, _PI / 3, 5 * _PI / 6, _INF, _INF, _INF, _INF),
+        "input_weights": (1.0, 1.0, 0.1),
+        "input_rate_weights": (0.1, 0.1, 0.1),
+        "output_weights": (1.0, 1.0, 10.0, 0.1, 1.0, 1.0, 1.0, 0.1),
+    },
+    "quadrotor": {
+        "Np": 35, "Nc": 5,
+        "u_min": (0.0, -5.0, -5.0, -0.55), "u_max": (100.0, 5.0, 5.0, 0.55),
+        "y_min": (-30.0, -30.0, 0.0, -_PI / 3, -_PI / 3, -_PI / 3) + (-_INF,) * 6,
+        "y_max": (30.0, 30.0, 30.0, _PI / 3, _PI / 3, _PI / 3) + (_INF,) * 6,
+        "input_weights": (1.0, 1.0, 1.0, 1.0),
+        "input_rate_weights": (0.1, 0.1, 0.1, 0.1),
+        "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0, 1.0) + (1.0,) * 6,
+    },
+    "quadrotor_appendage": {
+        "Np": 30, "Nc": 4,
+        "u_min": (0.0, -5.0, -5.0, -0.55, -5.0, -5.0),
+        "u_max": (100.0, 5.0, 5.0, 0.55, 5.0, 5.0),
+        "y_min": (-30.0, -30.0, 0.0) + (-_PI / 3,) * 5 + (-_INF,) * 8,
+        "y_max": (30.0, 30.0, 30.0) + (_PI / 3,) * 5 + (_INF,) * 8,
+        "input_weights": (1.0, 1.0, 1.0, 1.0, 0.01, 0.01),
+        "input_rate_weights": (0.1, 0.1, 0.1, 0.1, 0.01, 0.01),
+        "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0, 1.0, 0.1, 0.1) + (1.0,) * 6 + (0.1, 0.1),
+    },
+}
+"""Tables 6.4 and 6.7 as data: horizons (steps), bounds (SI, ±inf: unbounded), weights."""
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The solution of the last successful QP.
+
+    Attributes
+    ----------
+    x : (Np, n) array
+        Predicted states x(k+1) … x(k+Np), SI.
+    u : (Nc, k) array
+        Free moves u(k) … u(k+Nc−1), SI; u(k+i) = u(k+Nc−1) for i ≥ Nc.
+    slack : (b,) array
+        Bound relaxation used per bounded state, SI (0 when the bounds hold).
+    status : str
+        OSQP's status of that solve.
+    """
+
+    x: np.ndarray
+    u: np.ndarray
+    slack: np.ndarray
+    status: str
+
+
+class MPC:
+    """Receding-horizon controller on a linear (MPC) or re-linearized (A-MPC) model.
+
+    Implements the sampled controller protocol of :mod:`controllers.simulate`
+    (``sample_time``, ``step(t, x)``, ``stats()``).
+
+    Parameters
+    ----------
+    model : Model
+        The vehicle; the prediction model is ``model.design``.
+    Np, Nc : int
+        Prediction and control horizons in samples, 1 ≤ Nc ≤ Np.
+    output_weights : (n,) sequence
+        w_y per state (C = I), in the scaled model (enter the cost as (w/S_x)²).
+    input_weights, input_rate_weights : (k,) sequences
+        w_u and w_Δu per input, scaled like the outputs; input weights > 0.
+    u_min, u_max : (k,) sequences
+        Hard input bounds, SI.
+    y_min, y_max : (n,) sequences
+        State bounds for stages 1 … Np, SI, ±inf where unbounded. Only states with a
+        finite bound here get bound rows (and can be changed by :meth:`set_state_bounds`).
+    x_ref : (n,) sequence or mapping state name -> value
+        Set point, SI; a mapping leaves the other states at hover.
+    u_target : (k,) sequence, optional
+        Input the input weight pulls towards; default ``u_e``.
+    du_min, du_max : (k,) sequences, optional
+        Hard bounds on Δu = u(k+i) − u(k+i−1) per sample (e.g. ±τ̇_max·Ts), SI per
+        sample; ±inf or None where unbounded.
+    soft : "outputs" | "all" | "none" | iterable of state names
+        Which state bounds are soft (slack with exact penalty); the others are hard.
+        "outputs"/"all": every bounded state (the toolbox default, spec §9.3).
+        Input bounds are always hard (physical).
+    slack_weight : float
+        ρ_ε; the penalty is ρ_ε·max(weight)·(ε² + ε), ε in scaled units (spec §9.3).
+    terminal : bool
+        Add (x(Np) − r)ᵀ P (x(Np) − r) with P from the DARE (4.37) of the hover model.
+    scale : (D_x (n,), D_u (k,)) or None
+        Scale factors of spec §10 (positive); None: unscaled (all 1).
+        :func:`thesis_mpc` passes :func:`controllers.weights.spans`.
+    mode : {"mpc", "ampc", "ampc_ltv"}
+    Ts : float
+        Sample time, s.
+    u_e : (k,) sequence, optional
+        Trim input, default the plant's hover ``model.hover()[1]``; the first u(k−1).
+    soften_on_infeasible : bool
+        Retry a failed solve with the hard state bounds softened (counted as ``softened``).
+    solver_settings : mapping, optional
+        OSQP settings overriding :data:`OSQP_SETTINGS`.
+    """
+
+    def __init__(self, model: Model, *, Np: int, Nc: int,
+                 output_weights: Sequence[float], input_weights: Sequence[float],
+                 input_rate_weights: Sequence[float],
+                 u_min: Sequence[float], u_max: Sequence[float],
+                 y_min: Sequence[float], y_max: Sequence[float],
+                 x_ref: Sequence[float] | Mapping[str, float],
+                 u_target: Sequence[float] | None = None,
+                 du_min: Sequence[float] | None = None, du_max: Sequence[float] | None = None,
+                 soft: str | Iterable[str] = "outputs", slack_weight: float = 1e5,
+                 terminal: bool = False,
+                 scale: tuple[Sequence[float], Sequence[float]] | None = None,
+                 mode: str = "mpc", Ts: float = TS, u_e: Sequence[float] | None = None,
+                 soften_on_infeasible: bool = True,
+                 solver_settings: Mapping[str, Any] | None = None) -> None:
+        if mode not in MODES:
+            raise ConfigError("mpc.mode", f"unknown mode {mode!r}; allowed: {', '.join(MODES)}")
+        if not (isinstance(Np, (int, np.integer)) and isinstance(Nc, (int, np.integer))
+                and 1 <= Nc <= Np <= 1000):
+            raise ConfigError("mpc.Nc", f"need integers 1 ≤ Nc ≤ Np ≤ 1000, got Np={Np!r}, "
+                              f"Nc={Nc!r}")
+        if not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
+            raise ConfigError("sample_time", f"must be > 0 s, got {Ts!r}")
+        if not (math.isfinite(slack_weight) and slack_weight > 0):
+            raise ConfigError("mpc.slack_weight", f"must be > 0, got {slack_weight!r}")
+        self.model = model
+        self.design = model.design
+        self.mode = mode
+        self.Np, self.Nc = int(Np), int(Nc)
+        self.sample_time = float(Ts)
+        self.terminal = bool(terminal)
+        self.soften_on_infeasible = bool(soften_on_infeasible)
+        states, inputs = model.state_names, model.input_names
+        n, k = len(states), len(inputs)
+        self.n, self.k = n, k
+
+        x_e, u_e_plant = model.hover()
+        self.x_e = np.asarray(x_e, float)
+        self.u_e = _vector(u_e_plant if u_e is None else u_e, inputs, "mpc.u_e")
+        u_e_design = np.asarray(self.design.hover()[1], float)
+        # A-MPC evaluates the design model this far from the real input, so that its
+        # hover coincides with the plant's trim (zero when design model = plant).
+        self._trim_offset = u_e_design - self.u_e
+        self._offset = bool(np.any(self._trim_offset != 0.0))
+
+        w_y = _vector(output_weights, states, "mpc.output_weights", nonneg=True)
+        w_u = _vector(input_weights, inputs, "mpc.input_weights", nonneg=True)
+        w_du = _vector(input_rate_weights, inputs, "mpc.input_rate_weights", nonneg=True)
+        if w_u.min() <= 0 and w_du.min() <= 0:
+            raise ConfigError("mpc.input_weights", "every input needs an input weight > 0 "
+                              "(or at least a rate weight > 0) for a unique solution")
+        if scale is None:
+            S_x, S_u = np.ones(n), np.ones(k)
+        else:
+            try:
+                S_x, S_u = scale
+            except (TypeError, ValueError):
+                raise ConfigError("mpc.scale", "must be a pair (D_x, D_u) of vectors") from None
+            S_x = _vector(S_x, states, "mpc.scale.x", positive=True)
+            S_u = _vector(S_u, inputs, "mpc.scale.u", positive=True)
+        self.scale = (S_x, S_u)
+        self.Qy = (w_y / S_x) ** 2
+        self.Ru = (w_u / S_u) ** 2
+        self.Rdu = (w_du / S_u) ** 2
+        self.weights = {"output": w_y, "input": w_u, "input_rate": w_du}
+        rho = float(slack_weight) * max(self.Qy.max(), self.Ru.max(), self.Rdu.max())
+        self.slack_weight = float(slack_weight)
+
+        self.u_min = _vector(u_min, inputs, "mpc.u_min", allow_inf=True)
+        self.u_max = _vector(u_max, inputs, "mpc.u_max", allow_inf=True)
+        if np.any(self.u_min > self.u_max):
+            raise ConfigError("mpc.u_min", "must be ≤ u_max for every input")
+        self.du_min = (np.full(k, -np.inf) if du_min is None
+                       else _vector(du_min, inputs, "mpc.du_min", allow_inf=True))
+        self.du_max = (np.full(k, np.inf) if du_max is None
+                       else _vector(du_max, inputs, "mpc.du_max", allow_inf=True))
+        if np.any(self.du_min > 0) or np.any(self.du_max < 0):
+            raise ConfigError("mpc.du_min", "need du_min ≤ 0 ≤ du_max (holding the input "
+                              "must be allowed)")
+        y_lo = _vector(y_min, states, "mpc.y_min", allow_inf=True)
+        y_hi = _vector(y_max, states, "mpc.y_max", allow_inf=True)
+        if np.any(y_lo > y_hi):
+            raise ConfigError("mpc.y_min", "must be ≤ y_max for every state")
+        bounded = tuple(int(i) for i in np.nonzero(np.isfinite(y_lo) | np.isfinite(y_hi))[0])
+        rate_inputs = tuple(int(i) for i in
+                            np.nonzero(np.isfinite(self.du_min) | np.isfinite(self.du_max))[0])
+        self.bounded = bounded
+        self._bounded_names = tuple(states[i] for i in bounded)
+        self._soft = self._soft_mask(soft)
+
+        # Hover model of the design vehicle, placed at the plant trim (see module doc).
+        A_h, B_h = self.design.linearize(self.x_e, u_e_design)
+        hover = zoh(A_h, B_h, self.sample_time)
+        self._hover = (hover.Ad, hover.Bd, self.x_e - hover.Ad @ self.x_e - hover.Bd @ self.u_e)
+        if mode == "mpc":
+            Ad_mask, Bd_mask = hover.Ad != 0.0, hover.Bd != 0.0
+        else:
+            Ad_mask, Bd_mask = self._structural_masks()
+        P_N = None
+        if self.terminal:
+            P_N = solve_discrete_are(hover.Ad, hover.Bd, np.diag(self.Qy), np.diag(self.Ru))
+        try:  # the last-resort fallback: continuous LQR with the MPC's weights (spec §12.1)
+            self._K = lqr_gain(A_h, B_h, np.diag(self.Qy), np.diag(self.Ru))
+        except ConfigError:
+            self._K = None
+
+        self.layout = Layout(n, k, self.Np, self.Nc, bounded, rate_inputs)
+        self.qp = HorizonQP(self.layout, Qy=self.Qy, Ru=self.Ru, Rdu=self.Rdu, P_N=P_N,
+                            slack_scale=S_x[list(bounded)], slack_weight=rho,
+                            Ad_mask=Ad_mask, Bd_mask=Bd_mask)
+        qp = self.qp
+        qp.set_input_bounds(self.u_min, self.u_max)
+        qp.set_rate_bounds(self.du_min[list(rate_inputs)], self.du_max[list(rate_inputs)])
+        qp.set_state_bounds(y_lo[list(bounded)], y_hi[list(bounded)])
+        self._apply_caps()
+        qp.set_input_target(self.u_e if u_target is None
+                            else _vector(u_target, inputs, "mpc.u_target"))
+        qp.set_reference(self._reference(x_ref))
+        qp.set_dynamics(*self._hover)
+        qp.set_initial_state(self.x_e)
+        qp.set_previous_input(self.u_e)
+
+        settings = dict(OSQP_SETTINGS, time_limit=0.4 * self.sample_time)
+        settings.update(solver_settings or {})
+        self.solver_settings = settings
+        self._solver = osqp.OSQP()
+        self._solver.setup(qp.P, qp.q, qp.A, qp.l, qp.u, **settings)
+        self.reset()
+
+    # -- configuration helpers -----------------------------------------------------------
+    def _soft_mask(self, soft: str | Iterable[str]) -> np.ndarray:
+        nb = len(self.bounded)
+        if isinstance(soft, str):
+            if soft in ("outputs", "all"):
+                return np.ones(nb, bool)
+            if soft == "none":
+                return np.zeros(nb, bool)
+            soft = (soft,)
+        names = tuple(soft)
+        if names in (("outputs",), ("all",)):
+            return np.ones(nb, bool)
+        mask = np.zeros(nb, bool)
+        for name in names:
+            if name in self.model.input_names:
+                raise ConfigError("mpc.soft", f"{name} is an input: input bounds are physical "
+                                  "and always hard")
+            if name not in self.model.state_names:
+                raise ConfigError("mpc.soft", f"unknown state {name!r}; states are "
+                                  f"{', '.join(self.model.state_names)}")
+            if name not in self._bounded_names:
+                raise ConfigError("mpc.soft", f"state {name} has no finite bound to soften")
+            mask[self._bounded_names.index(name)] = True
+        return mask
+
+    def _apply_caps(self) -> None:
+        self.qp.set_slack_caps(np.where(self._soft, np.inf, 0.0))
+
+    def _reference(self, x_ref: Sequence[float] | Mapping[str, float]) -> np.ndarray:
+        if isinstance(x_ref, Mapping):
+            r = self.x_e.copy()
+            for name, value in x_ref.items():
+                r[self.model.state_index(name)] = float(value)
+            return r
+        return _vector(x_ref, self.model.state_names, "mpc.x_ref")
+
+    def _structural_masks(self) -> tuple[np.ndarray, np.ndarray]:
+        """Entries of Ad, Bd that can be nonzero anywhere: the union of the Jacobian
+        patterns at hover and at random operating points, closed under e^{A Ts}."""
+        rng = np.random.default_rng(0)
+        x_e, u_e = self.design.hover()
+        A_pat = np.zeros((self.n, self.n), bool)
+        B_pat = np.zeros((self.n, self.k), bool)
+        for trial in range(6):
+            x = x_e + (0 if trial == 0 else rng.uniform(-0.5, 0.5, self.n))
+            u = u_e + (0 if trial == 0 else rng.uniform(-1.0, 1.0, self.k))
+            A, B, _ = self.design.affine(x, u)
+            A_pat |= A != 0.0
+            B_pat |= B != 0.0
+        R = reachability(A_pat)
+        return R, (R.astype(int) @ B_pat.astype(int)) > 0
+
+    # -- run-time updates ------------------------------------------------------------------
+    def set_reference(self, x_ref: Sequence[float] | Mapping[str, float]) -> None:
+        """New set point (n,) or {state: value} (others at hover), SI; cheap."""
+        self.x_ref = self._reference(x_ref)
+        self.qp.set_reference(self.x_ref)
+
+    def set_state_bounds(self, lower: Sequence[float] | Mapping[str, float] | None = None,
+                         upper: Sequence[float] | Mapping[str, float] | None = None, *,
+                         hard: bool | None = True) -> None:
+        """Change state bounds at run time (the planner's rectangle), SI; cheap.
+
+        Parameters
+        ----------
+        lower, upper : (n,) sequence, or mapping state name -> value, or None
+            A full vector replaces all bounds (entries of states without bound rows must
+            stay ±inf); a mapping changes only the named states; None keeps them.
+        hard : bool or None
+            Make the changed states' bounds hard (True) or soft (False); None keeps.
+        """
+        qp = self.qp
+        lo, hi = qp.state_lo.copy(), qp.state_hi.copy()
+        touched: set[int] = set()
+        for new, current, field in ((lower, lo, "lower"), (upper, hi, "upper")):
+            if new is None:
+                continue
+            if isinstance(new, Mapping):
+                items = [(self.model.state_index(s), float(v)) for s, v in new.items()]
+            else:
+                vec = _vector(new, self.model.state_names, f"mpc.bounds.{field}",
+                              allow_inf=True)
+                items = list(enumerate(vec))
+            for i, v in items:
+                if i in self.bounded:
+                    b = self.bounded.index(i)
+                    if current[b] != v or isinstance(new, Mapping):
+                        touched.add(b)
+                    current[b] = v
+                elif math.isfinite(v):
+                    raise ConfigError(f"mpc.bounds.{field}",
+                                      f"state {self.model.state_names[i]} was unbounded when "
+                                      "the controller was built; give it a (wide) finite bound "
+                                      "in y_min/y_max to bound it later")
+        if np.any(lo > hi):
+            raise ConfigError("mpc.bounds.lower", "must be ≤ upper for every state")
+        qp.set_state_bounds(lo, hi)
+        if hard is not None and touched:
+            self._soft[list(touched)] = not hard
+        self._apply_caps()
+
+    def set_input_target(self, u_target: Sequence[float]) -> None:
+        """New input target u_t (k,), SI; cheap."""
+        self.qp.set_input_target(_vector(u_target, self.model.input_names, "mpc.u_target"))
+
+    def reset(self) -> None:
+        """Forget the plan, the last input and the statistics (a new run)."""
+        self._u_prev = self.u_e.copy()
+        self._z: np.ndarray | None = None
+        self._y: np.ndarray | None = None
+        self._age = 0
+        self.last_plan: Plan | None = None
+        self.x_ref = self.qp.x_ref.copy()
+        self._t_step: list[float] = []
+        self._t_model: list[float] = []
+        self._t_update: list[float] = []
+        self._t_solve: list[float] = []
+        self._iters: list[int] = []
+        self._failures = 0
+        self._reasons: dict[str, int] = {}
+        self._fallbacks = {"previous_plan": 0, "lqr": 0, "hold": 0}
+        self._softened = 0
+        self._inaccurate = 0
+        self._violation = np.zeros(len(self.bounded))
+        if self.mode != "mpc":  # start from the hover model, as a freshly built controller
+            self.qp.set_dynamics(*self._hover)
+            self._solver.update(Ax=self.qp.A.data)
+        self._solver.warm_start(x=np.zeros(self.layout.n_var), y=np.zeros(self.layout.n_con))
+
+    # -- prediction models -----------------------------------------------------------------
+    def affine_zoh(self, x: np.ndarray, u: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """ZOH model (Ad (n, n), Bd (n, k), dd (n,)) of the design vehicle linearized at
+        (x, u) with its affine term, in the real input (see module doc)."""
+        A, B, d = self.design.affine(x, u + self._trim_offset if self._offset else u)
+        if self._offset:
+            d = d + B @ self._trim_offset
+        m = zoh(A, B, self.sample_time, d)
+        return m.Ad, m.Bd, m.dd
+
+    def _ltv_models(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-stage models along the previous plan (first step: all at (x, u(k−1)))."""
+        Np, n, k = self.Np, self.n, self.k
+        if self._z is None:
+            xs = np.repeat(x[None], Np, axis=0)
+            us = np.repeat(self._u_prev[None], Np, axis=0)
+        else:
+            X, U, _ = self.qp.unpack(self._z)
+            xs = X.copy()  # X[i] = x̂(k+i) of the previous plan
+            xs[0] = x
+            full = U[np.minimum(np.arange(1, Np + 1), self.Nc - 1)]  # û(k+i) = U_prev[i+1]
+            us = full
+        block = np.zeros((Np, n + k + 1, n + k + 1))
+        off = self._trim_offset
+        for i in range(Np):
+            A, B, d = self.design.affine(xs[i], us[i] + off if self._offset else us[i])
+            if self._offset:
+                d = d + B @ off
+            block[i, :n, :n] = A
+            block[i, :n, n:n + k] = B
+            block[i, :n, n + k] = d
+        phi = expm(block * self.sample_time)  # batched over stages
+        return phi[:, :n, :n], phi[:, :n, n:n + k], phi[:, :n, n + k]
+
+    # -- the controller protocol -----------------------------------------------------------
+    def step(self, t: float, x: np.ndarray) -> np.ndarray:
+        """The input (k,) to apply now for the measured state x (n,), SI."""
+        t0 = time.perf_counter()
+        x = np.asarray(x, float)
+        qp = self.qp
+        matrix = self.mode != "mpc"
+        if self.mode == "ampc":
+            qp.set_dynamics(*self.affine_zoh(x, self._u_prev))
+        elif self.mode == "ampc_ltv":
+            qp.set_dynamics(*self._ltv_models(x))
+        qp.set_initial_state(x)
+        qp.set_previous_input(self._u_prev)
+        t1 = time.perf_counter()
+        solver = self._solver
+        if matrix:
+            solver.update(q=qp.q, l=qp.l, u=qp.u, Ax=qp.A.data)
+        else:
+            solver.update(q=qp.q, l=qp.l, u=qp.u)
+        warm = None
+        if self._z is not None:
+            warm = qp.shift(self._z, self._y)
+            solver.warm_start(x=warm[0], y=warm[1])
+        t2 = time.perf_counter()
+        res = solver.solve(raise_error=False)
+        status, iters = res.info.status, res.info.iter
+        ok = self._usable(status, res.x)
+        if not ok:
+            self._count_failure(status if np.all(np.isfinite(res.x)) else "non-finite solution")
+            if self.soften_on_infeasible and not self._soft.all():
+                # Spec §14.4: a disturbed start outside the hard box; relax and count it.
+                qp.set_slack_caps(np.full(len(self.bounded), np.inf))
+                solver.update(u=qp.u)
+                if warm is not None:
+                    solver.warm_start(x=warm[0], y=warm[1])
+                res = solver.solve(raise_error=False)
+                status, iters = res.info.status, iters + res.info.iter
+                ok = self._usable(status, res.x)
+                self._apply_caps()
+                if ok:
+                    self._softened += 1
+        t3 = time.perf_counter()
+        if ok:
+            u = self._accept(res, status)
+        else:
+            u = self._fallback(x)
+        u = self._clip(u)
+        self._u_prev = u
+        t4 = time.perf_counter()
+        self._t_model.append(t1 - t0)
+        self._t_update.append(t2 - t1)
+        self._t_solve.append(t3 - t2)
+        self._t_step.append(t4 - t0)
+        self._iters.append(iters)
+        return u.copy()
+
+    def _usable(self, status: str, z: np.ndarray) -> bool:
+        if status == "solved inaccurate":
+            self._inaccurate += 1
+            return bool(np.all(np.isfinite(z)))
+        return status == "solved" and bool(np.all(np.isfinite(z)))
+
+    def _count_failure(self, reason: str) -> None:
+        self._failures += 1
+        self._reasons[reason] = self._reasons.get(reason, 0) + 1
+
+    def _accept(self, res, status: str) -> np.ndarray:
+        qp = self.qp
+        self._z, self._y = res.x.copy(), res.y.copy()  # OSQP reuses its buffers
+        self._age = 0
+        X, U, eps = qp.unpack(self._z)
+        slack = np.maximum(eps, 0.0) * qp.slack_scale
+        self._violation = np.maximum(self._violation, np.where(self._soft | (slack > 0),
+                                                               slack, 0.0))
+        self.last_plan = Plan(X, U, slack, status)
+        return U[0].copy()
+
+    def _fallback(self, x: np.ndarray) -> np.ndarray:
+        if self._z is not None and self._age < self.Nc:
+            self._z, self._y = self.qp.shift(self._z, self._y)
+            self._age += 1
+            self._fallbacks["previous_plan"] += 1
+            return self.qp.unpack(self._z)[1][0].copy()
+        self._z = self._y = None
+        if self._K is None:
+            self._fallbacks["hold"] += 1
+            return self._u_prev.copy()
+        self._fallbacks["lqr"] += 1
+        return self.u_e - self._K @ (x - self.x_ref)
+
+    def _clip(self, u: np.ndarray) -> np.ndarray:
+        """Respect the rate and input bounds exactly (the QP meets them to its tolerance)."""
+        u = np.minimum(np.maximum(u, self._u_prev + self.du_min), self._u_prev + self.du_max)
+        return np.minimum(np.maximum(u, self.u_min), self.u_max)
+
+    def stats(self) -> dict[str, Any]:
+        """Solver record of the run so far (times in ms, slack in SI).
+
+        Keys: ``mode``, ``steps``, ``solve_ms_median``, ``solve_ms_p99``, ``solve_ms_max``,
+        ``step_ms_median``, ``step_ms_p99``, ``step_ms_max``, ``model_ms_median``
+        (re-linearize + discretize), ``update_ms_median`` (QP data + warm start),
+        ``iterations_median``, ``iterations_max``, ``failures``, ``failure_reasons``
+        (OSQP status -> count), ``fallbacks`` (``previous_plan`` / ``lqr`` / ``hold`` ->
+        count), ``softened`` (hard bounds relaxed to stay feasible), ``inaccurate``
+        ("solved inaccurate", used), ``soft_violation_max`` (largest bound relaxation used,
+        SI of its state), ``soft_violation`` (state -> largest relaxation), ``n_var``,
+        ``n_con``, ``nnz_A``, ``scale_x``, ``scale_u``.
+        """
+        def ms(values: list[float], q: float) -> float | None:
+            return float(np.percentile(values, q) * 1e3) if values else None
+
+        viol = {name: float(v) for name, v in zip(self._bounded_names, self._violation)}
+        return {
+            "mode": self.mode,
+            "steps": len(self._t_step),
+            "solve_ms_median": ms(self._t_solve, 50),
+            "solve_ms_p99": ms(self._t_solve, 99),
+            "solve_ms_max": ms(self._t_solve, 100),
+            "step_ms_median": ms(self._t_step, 50),
+            "step_ms_p99": ms(self._t_step, 99),
+            "step_ms_max": ms(self._t_step, 100),
+            "model_ms_median": ms(self._t_model, 50),
+            "update_ms_median": ms(self._t_update, 50),
+            "iterations_median": float(np.median(self._iters)) if self._iters else None,
+            "iterations_max": int(max(self._iters)) if self._iters else None,
+            "failures": self._failures,
+            "failure_reasons": dict(self._reasons),
+            "fallbacks": dict(self._fallbacks),
+            "softened": self._softened,
+            "inaccurate": self._inaccurate,
+            "soft_violation_max": float(self._violation.max()) if self._violation.size else 0.0,
+            "soft_violation": viol,
+            "n_var": self.layout.n_var,
+            "n_con": self.layout.n_con,
+            "nnz_A": int(self.qp.A.nnz),
+            "scale_x": self.scale[0].tolist(),
+            "scale_u": self.scale[1].tolist(),
+        }
+
+
+def thesis_mpc(model: Model, **overrides: Any) -> MPC:
+    """An :class:`MPC` with the thesis' tuning (Tables 6.4/6.7, :data:`THESIS_MPC`).
+
+    Defaults beyond the tables: ``x_ref`` = hover, ``scale`` = :func:`spans` (the thesis
+    tuned on the scaled model, spec §10), ``soft="outputs"`` (toolbox default, §9.3).
+
+    Parameters
+    ----------
+    model : Model
+    **overrides
+        Any :class:`MPC` keyword (``mode="ampc"``, ``x_ref={"x": 1.0}``, ``Np=…``), plus
+        ``tau_rate_max`` (N·m/s): a hard rate bound ±tau_rate_max·Ts on the appendage
+        joint torques (the thesis gives no value, §9.2).
+    """
+    try:
+        table = THESIS_MPC[model.name]
+    except KeyError:
+        raise ConfigError("model", f"no thesis MPC tuning for {model.name!r}") from None
+    kw: dict[str, Any] = {key: (list(v) if isinstance(v, tuple) else v)
+                          for key, v in table.items()}
+    kw["x_ref"] = model.hover()[0]
+    kw["scale"] = spans(model)
+    kw["soft"] = "outputs"
+    rate = overrides.pop("tau_rate_max", None)
+    kw.update(overrides)
+    if rate is not None:
+        if not (isinstance(rate, (int, float)) and rate > 0):
+            raise ConfigError("limits.tau_rate_max", f"must be > 0 N·m/s, got {rate!r}")
+        Ts = float(kw.get("Ts", TS))
+        du = np.full(model.n_inputs, np.inf)
+        for name in model.spec.appendage_inputs:
+            du[model.input_index(name)] = rate * Ts
+        kw["du_max"] = du if kw.get("du_max") is None else np.minimum(kw["du_max"], du)
+        kw["du_min"] = -du if kw.get("du_min") is None else np.maximum(kw["du_min"], -du)
+    return MPC(model, **kw)
+
+
+def _vector(value: Any, names: Sequence[str], field: str, *, nonneg: bool = False,
+            positive: bool = False, allow_inf: bool = False) -> np.ndarray:
+    """A checked float vector with one entry per name."""
+    try:
+        v = np.array(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigError(field, f"must be a list of {len(names)} numbers") from None
+    if v.size != len(names):
+        raise ConfigError(field, f"needs {len(names)} entries in the order {', '.join(names)}; "
+                          f"got {v.size}")
+    for name, x in zip(names, v):
+        if math.isnan(x) or (not allow_inf and not math.isfinite(x)):
+            raise ConfigError(field, f"entry {name} is {x}; must be finite")
+        if nonneg and x < 0:
+            raise ConfigError(field, f"entry {name} is {x:g}; must be ≥ 0")
+        if positive and x <= 0:
+            raise ConfigError(field, f"entry {name} is {x:g}; must be > 0")
+    return v

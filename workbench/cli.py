@@ -1,0 +1,139 @@
+"""``workbench`` command line: run, reproduce, bench, serve, plan.
+
+Bad input ends in one line ``error: <field>: <what is allowed>`` and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+from typing import Sequence
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # python-control imports matplotlib
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .engine import run
+    from .scenario import Scenario
+
+    scn = Scenario.from_file(args.scenario)
+    result = run(scn)
+    if args.out:
+        for path in result.write(args.out, stem=Path(args.scenario).stem):
+            print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(result.to_json())
+    elif not args.out:
+        _print_summary(result)
+    return 0 if result.status == "ok" else 3
+
+
+def _print_summary(result) -> None:
+    m = result.model
+    print(f"{m.title} — {result.scenario.controller}, preset {m.preset}: {result.status}"
+          + (f" ({result.reason})" if result.reason else ""))
+    print(f"{'state':<12}{'overshoot %':>12}{'settling s':>12}{'ss error %':>12}"
+          f"{'min':>12}{'max':>12}")
+    for name in m.state_names:
+        d = result.metrics[name]
+        unit = "_deg" if m.is_angle(name) else ""
+        print(f"{name:<12}{_fmt(d['overshoot_pct']):>12}{_fmt(d['settling_time']):>12}"
+              f"{_fmt(d['steady_state_error_pct']):>12}{_fmt(d['peak_min' + unit]):>12}"
+              f"{_fmt(d['peak_max' + unit]):>12}")
+    s = result.summary
+    print(f"cost ∫(eᵀQe+ūᵀRū)dt = {s['cost_integral']:.4f}, mean {s['cost_mean']:.4f} over "
+          f"{s['cost_horizon_s']:.1f} s; thrust effort {s['thrust_effort']:.3f} N·s; "
+          f"wall {result.wall_time * 1e3:.0f} ms")
+
+
+def _fmt(v) -> str:
+    return "—" if v is None else f"{v:.4g}"
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import list_experiments, reproduce
+
+    if args.list:
+        for exp in list_experiments():
+            print(f"{exp.id:<22}{exp.title}")
+        return 0
+    paths = reproduce(args.experiments or None, out_dir=Path(args.out),
+                      progress=lambda msg: print(msg, file=sys.stderr))
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import run_bench
+
+    figures = run_bench(quick=args.quick, only=args.only,
+                        log=None if args.json else (lambda s: print(s, flush=True)))
+    if args.json:
+        print(json.dumps(figures, sort_keys=True))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="workbench", description=__doc__.splitlines()[0])
+    p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run one scenario file (TOML or JSON)")
+    r.add_argument("scenario", help="scenario file")
+    r.add_argument("--json", action="store_true", help="print the result as JSON")
+    r.add_argument("--out", metavar="DIR", help="write JSON, CSV and a plotly HTML into DIR")
+    r.set_defaults(func=_cmd_run)
+
+    rp = sub.add_parser("reproduce", help="rerun the thesis experiments and write a report")
+    rp.add_argument("experiments", nargs="*", help="experiment ids (default: all)")
+    rp.add_argument("--list", action="store_true", help="list the experiments")
+    rp.add_argument("--out", default="reports", metavar="DIR", help="report folder")
+    rp.set_defaults(func=_cmd_reproduce)
+
+    b = sub.add_parser("bench", help="measure speed; figures and ratios")
+    b.add_argument("--json", action="store_true", help="one flat JSON object of numbers")
+    b.add_argument("--quick", action="store_true", help="fewer repetitions")
+    b.add_argument("--only", action="append", help="run only these groups (repeatable)")
+    b.set_defaults(func=_cmd_bench)
+
+    try:
+        from .server import add_serve_parser
+    except ImportError:  # the GUI module is optional at this layer
+        pass
+    else:
+        add_serve_parser(sub)
+    try:
+        from .plan_cli import add_plan_parser
+    except ImportError:
+        pass
+    else:
+        add_plan_parser(sub)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from models import ConfigError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ConfigError as exc:
+        print(f"error: {exc.field}: {exc.message}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except Exception as exc:  # last line of defence: one line, not a traceback
+        if args.debug:
+            raise
+        print(f"error: internal: {type(exc).__name__}: {exc} (rerun with --debug)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,24 @@
+"""Per-model defaults the thesis uses when a scenario leaves a setting out."""
+
+from __future__ import annotations
+
+import math
+
+INF = math.inf
+
+LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
+    # First-approach weights (6.3) and (6.6); appendage states unweighted, torque 0.01 (§11.2).
+    "birotor": ([1] * 6, [1, 1]),
+    "birotor_appendage": ([1, 1, 1, 0, 1, 1, 1, 0], [1, 1, 0.01]),
+    "quadrotor": ([1] * 12, [1] * 4),
+    "quadrotor_appendage": ([1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0],
+                            [1, 1, 1, 1, 0.01, 0.01]),
+}
+
+INPUT_BOUNDS: dict[str, tuple[list[float], list[float]]] = {
+    # Tables 6.4 and 6.7: the physical input ranges constrained LQR and MPC respect.
+    "birotor": ([0, 0], [30, 30]),
+    "birotor_appendage": ([0, 0, -5], [30, 30, 5]),
+    "quadrotor": ([0, -5, -5, -0.55], [100, 5, 5, 0.55]),
+    "quadrotor_appendage": ([0, -5, -5, -0.55, -5, -5], [100, 5, 5, 0.55, 5, 5]),
+}

@@ -1,0 +1,273 @@
+"""The engine: a scenario in, a result out. The CLI, the report and the GUI all call this."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+import models
+from controllers import LQR, SimResult, diagonal, lqr_gain, scaled, simulate, spans
+from controllers.weights import bryson
+from models import ConfigError, Model
+from models.plant import Plant
+
+from . import defaults
+from .metrics import quadratic_cost, step_metrics, thrust_effort
+from .scenario import Scenario
+
+MPC_CONTROLLERS = ("mpc", "ampc", "ampc_ltv")
+
+
+@dataclass
+class Setup:
+    """Everything a run needs, resolved from a scenario (SI units throughout)."""
+
+    scenario: Scenario
+    model: Model
+    plant: Plant
+    controller: Any
+    x0: np.ndarray
+    x_ref: np.ndarray
+    u_e: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    gain: np.ndarray | None = None
+
+
+@dataclass
+class Result:
+    """A finished run: trajectories, metrics and the scenario that produced it."""
+
+    scenario: Scenario
+    model: Model
+    sim: SimResult
+    x_ref: np.ndarray
+    u_e: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    gain: np.ndarray | None
+    metrics: dict[str, dict[str, float | None]]
+    summary: dict[str, float]
+    wall_time: float
+    solver: dict = field(default_factory=dict)
+
+    @property
+    def status(self) -> str:
+        return self.sim.status
+
+    @property
+    def reason(self) -> str:
+        return self.sim.reason
+
+    def state(self, name: str) -> np.ndarray:
+        """Time series of one state (SI)."""
+        return self.sim.x[:, self.model.state_index(name)]
+
+    def input(self, name: str) -> np.ndarray:
+        return self.sim.u[:, self.model.input_index(name)]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready result; keys are contracts (issue 2)."""
+        m = self.model
+        out = {
+            "model": m.name,
+            "preset": m.preset,
+            "controller": self.scenario.controller,
+            "status": self.status,
+            "reason": self.reason,
+            "t": _floats(self.sim.t),
+            "states": {n: _floats(self.sim.x[:, i]) for i, n in enumerate(m.state_names)},
+            "inputs": {n: _floats(self.sim.u[:, i]) for i, n in enumerate(m.input_names)},
+            "gain": None if self.gain is None else [_floats(row) for row in self.gain],
+            "metrics": self.metrics,
+            "summary": self.summary,
+            "reference": {n: float(v) for n, v in zip(m.state_names, self.x_ref)},
+            "trim": {n: float(v) for n, v in zip(m.input_names, self.u_e)},
+            "weights": {"Q": _floats(np.diag(self.Q)), "R": _floats(np.diag(self.R))},
+            "units": "SI: m, rad, m/s, rad/s, N, N·m; *_deg metrics in degrees",
+            "params": dict(m.params),
+            "design_params": dict(m.design.params),
+            "wall_time_s": self.wall_time,
+            "scenario": self.scenario.to_dict(),
+        }
+        if self.solver:
+            out["solver"] = self.solver
+        return out
+
+    def to_json(self, **kw: Any) -> str:
+        return json.dumps(self.to_dict(), allow_nan=False, **kw)
+
+    def to_csv(self) -> str:
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["t", *self.model.state_names, *self.model.input_names])
+        for t, x, u in zip(self.sim.t, self.sim.x, self.sim.u):
+            w.writerow([f"{t:.6g}", *(f"{v:.10g}" for v in x), *(f"{v:.10g}" for v in u)])
+        return buf.getvalue()
+
+    def write(self, out_dir: str | Path, stem: str = "result") -> list[Path]:
+        """Write ``<stem>.json``, ``<stem>.csv`` and a standalone ``<stem>.html`` plot."""
+        from .plots import response_figure
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [out / f"{stem}.json", out / f"{stem}.csv", out / f"{stem}.html"]
+        paths[0].write_text(self.to_json(indent=1))
+        paths[1].write_text(self.to_csv())
+        response_figure([self], title=self.scenario.name or self.model.title).write_html(
+            paths[2], include_plotlyjs=True, full_html=True)
+        return paths
+
+
+def _floats(a: np.ndarray) -> list[float | None]:
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(a, float)]
+
+
+# -- resolving a scenario ------------------------------------------------------------------
+def _vector_by_name(model: Model, values: dict[str, float], base: np.ndarray) -> np.ndarray:
+    v = base.astype(float).copy()
+    for name, value in values.items():
+        i = model.state_index(name)
+        v[i] = math.radians(value) if model.is_angle(name) else value
+    return v
+
+
+def input_bounds(model: Model, scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Saturation limits from ``[limits]``; constrained LQR and MPC start from the table."""
+    k = model.n_inputs
+    if scn.controller == "lqr":
+        lo, hi = np.full(k, -math.inf), np.full(k, math.inf)
+    else:
+        lo, hi = (np.array(v, float) for v in defaults.INPUT_BOUNDS[model.name])
+    limits = dict(scn.limits)
+    if "tau_max" in limits:
+        taus = model.spec.appendage_inputs
+        if not taus:
+            raise ConfigError("limits.tau_max", f"{model.name} has no appendage torque")
+        t = _positive("limits.tau_max", limits.pop("tau_max"))
+        for name in taus:
+            lo[model.input_index(name)], hi[model.input_index(name)] = -t, t
+    limits.pop("tau_rate_max", None)  # a rate bound, applied by the controller
+    for key, value in limits.items():
+        name, _, side = key.rpartition("_")
+        if key in model.input_names:
+            if not (isinstance(value, list) and len(value) == 2):
+                raise ConfigError(f"limits.{key}", "must be [lower, upper]")
+            lo_v, hi_v = (_finite_or_inf(f"limits.{key}", v) for v in value)
+            lo[model.input_index(key)], hi[model.input_index(key)] = lo_v, hi_v
+        elif side in ("min", "max") and name in model.input_names:
+            v = _finite_or_inf(f"limits.{key}", value)
+            (lo if side == "min" else hi)[model.input_index(name)] = v
+        else:
+            allowed = ["tau_max", "tau_rate_max"] + [f"{n}, {n}_min, {n}_max"
+                                                     for n in model.input_names]
+            raise ConfigError(f"limits.{key}", f"unknown limit; allowed: {', '.join(allowed)}")
+    for name, a, b in zip(model.input_names, lo, hi):
+        if not a < b:
+            raise ConfigError(f"limits.{name}", f"lower bound {a:g} must be below upper {b:g}")
+    return lo, hi
+
+
+def _positive(field_name: str, value: Any) -> float:
+    v = _finite_or_inf(field_name, value)
+    if v <= 0:
+        raise ConfigError(field_name, f"must be > 0 (or inf for no limit), got {v:g}")
+    return v
+
+
+def _finite_or_inf(field_name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+        raise ConfigError(field_name, f"must be a number, got {value!r}")
+    return float(value)
+
+
+def weights(model: Model, scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, R) on the unscaled model from ``[weights]`` (defaults: thesis first approach)."""
+    w = scn.weights
+    q_default, r_default = defaults.LQR_WEIGHTS[model.name]
+    if w.get("bryson"):
+        Q, R = bryson(model)
+    else:
+        Q = diagonal(w.get("Q", q_default), model.state_names, "weights.Q")
+        R = diagonal(w.get("R", r_default), model.input_names, "weights.R")
+    if w.get("scaling", "none") == "spans":
+        Q, R = scaled(Q, R, *spans(model))
+    if np.diag(R).min() <= 0:
+        bad = model.input_names[int(np.argmin(np.diag(R)))]
+        raise ConfigError("weights.R", f"entry {bad} is 0: R must be positive definite "
+                          "(every input needs a weight > 0)")
+    return Q, R
+
+
+def setup(scn: Scenario) -> Setup:
+    """Resolve a scenario into model, plant, controller and initial state."""
+    params = dict(scn.params)
+    if scn.controller == "clqr":
+        params.setdefault("joint_stop", True)  # the thesis' appendage "hits its limit" (§11.4)
+    model = models.get(scn.model, scn.preset, **params)
+    x_e, u_e = model.hover()
+    x0 = _vector_by_name(model, scn.initial, x_e)
+    x_ref = _vector_by_name(model, scn.reference, x_e)
+    lo, hi = input_bounds(model, scn)
+    plant = Plant(model, scn.plant, lo, hi)
+    Q, R = weights(model, scn)
+    gain = None
+    if scn.controller in MPC_CONTROLLERS:
+        from .mpc_setup import build_mpc
+
+        controller = build_mpc(model, scn, x_ref=x_ref, Q=Q, R=R, lower=lo, upper=hi)
+    else:
+        if "tau_rate_max" in scn.limits:
+            raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
+                              "controller (mpc, ampc, ampc_ltv)")
+        A, B = model.design.linearize()
+        design_ts = scn.sample_time if scn.lqr.get("design") == "discrete" else None
+        gain = lqr_gain(A, B, Q, R, Ts=design_ts)
+        controller = LQR(gain, x_ref, u_e, sample_time=scn.sample_time)
+    return Setup(scn, model, plant, controller, x0, x_ref, u_e, Q, R, gain)
+
+
+def run(scn: Scenario, *, cancel: threading.Event | None = None,
+        progress: Callable[[float], None] | None = None) -> Result:
+    """Run one scenario to the end (or until ``cancel`` is set)."""
+    s = setup(scn)
+    start = time.perf_counter()
+    sim = simulate(s.plant, s.controller, s.x0, scn.duration, output_dt=scn.output_dt,
+                   cancel=cancel, progress=progress)
+    wall = time.perf_counter() - start
+    return _result(s, sim, wall)
+
+
+def _result(s: Setup, sim: SimResult, wall: float) -> Result:
+    m = s.model
+    metrics = {}
+    for i, name in enumerate(m.state_names):
+        entry = step_metrics(sim.t, sim.x[:, i], float(s.x_ref[i]))
+        if m.is_angle(name):
+            for key in ("peak_min", "peak_max", "abs_max", "final"):
+                entry[f"{key}_deg"] = math.degrees(entry[key])
+        metrics[name] = entry
+    cost, cost_mean = quadratic_cost(sim.t, sim.x, sim.u, s.x_ref, s.u_e, s.Q, s.R)
+    rotors = [m.input_index(n) for n in m.spec.rotor_inputs]
+    effort, effort_sq = thrust_effort(sim.t, sim.u[:, rotors], s.u_e[rotors])
+    summary = {
+        "cost_integral": cost,
+        "cost_mean": cost_mean,
+        "cost_horizon_s": float(sim.t[-1]),
+        "thrust_effort": effort,
+        "thrust_effort_sq": effort_sq,
+        "duration_simulated_s": float(sim.t[-1]),
+    }
+    for i, name in enumerate(m.input_names):
+        summary[f"{name}_abs_max"] = float(np.abs(sim.u[:, i]).max())
+    return Result(s.scenario, m, sim, s.x_ref, s.u_e, s.Q, s.R, s.gain, metrics, summary, wall,
+                  solver=sim.stats or {})

@@ -1,0 +1,140 @@
+"""Thesis experiments as data: reading ``static/experiments/*.toml`` and running them.
+
+An experiment is one of three kinds:
+
+``matrices``
+    computed matrices (discrete models, LQR gains) against the printed ones, entry by entry,
+    to the printed number of decimals;
+``table``
+    rows × vehicles × columns of metrics, each with the thesis value, a tolerance and,
+    where the thesis differs for a known reason, a note;
+``figure``
+    named cases plotted together, with summary columns and checks of the thesis' claims.
+
+Every kind may list ``presets``: the runs are repeated under each, the first one is
+compared with the thesis, the others are reported beside it. ``checks`` compare two
+values (or a value and a constant) and say whether the thesis' claim holds.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from models import ConfigError
+
+from .engine import Result, run
+from .scenario import Scenario
+
+EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "static" / "experiments"
+
+
+@dataclass
+class Experiment:
+    """One experiment file, parsed."""
+
+    id: str
+    title: str
+    kind: str
+    data: dict[str, Any]
+    path: Path
+
+    @property
+    def presets(self) -> list[str]:
+        return list(self.data.get("presets", ["thesis"]))
+
+
+def list_experiments(directory: Path = EXPERIMENT_DIR) -> list[Experiment]:
+    """All experiments, in file-name order (the thesis' order)."""
+    out = []
+    for path in sorted(directory.glob("*.toml")):
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        for key in ("id", "title", "kind"):
+            if key not in data:
+                raise ConfigError(f"{path.name}.{key}", "missing")
+        if data["kind"] not in ("matrices", "table", "figure"):
+            raise ConfigError(f"{path.name}.kind", "must be matrices, table or figure")
+        out.append(Experiment(data["id"], data["title"], data["kind"], data, path))
+    return out
+
+
+def get_experiment(exp_id: str) -> Experiment:
+    for exp in list_experiments():
+        if exp.id == exp_id:
+            return exp
+    ids = ", ".join(e.id for e in list_experiments())
+    raise ConfigError("experiment", f"unknown experiment {exp_id!r}; known: {ids}")
+
+
+def deep_merge(base: dict, over: dict) -> dict:
+    """``over`` on top of ``base``; tables merge, everything else replaces."""
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def lookup(result: Result, path: str) -> float | None:
+    """A number from a result by dotted path: ``metrics.x.settling_time``, ``summary.cost_mean``."""
+    node: Any = {"metrics": result.metrics, "summary": result.summary}
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError("metric", f"no value at {path!r}")
+        node = node[part]
+    return None if node is None else float(node)
+
+
+@dataclass
+class Runner:
+    """Runs scenarios once each (several cells often share a run)."""
+
+    progress: Callable[[str], None] | None = None
+    cache: dict[str, Result] = field(default_factory=dict)
+
+    def run(self, scenario: dict) -> Result:
+        key = repr(sorted(_freeze(scenario)))
+        if key not in self.cache:
+            self.cache[key] = run(Scenario.from_dict(scenario))
+            if self.progress and len(self.cache) % 10 == 0:
+                self.progress(f"  … {len(self.cache)} runs")
+        return self.cache[key]
+
+
+def _freeze(d: Any) -> Any:
+    if isinstance(d, dict):
+        return tuple(sorted((k, _freeze(v)) for k, v in d.items()))
+    if isinstance(d, list):
+        return tuple(_freeze(v) for v in d)
+    return d
+
+
+def printed_tolerance(text: str) -> float:
+    """Half a unit in the last printed digit of a number as printed ("−0.0002" → 5e-5)."""
+    t = text.strip().replace("−", "-")
+    if "e" in t.lower():
+        mant, _, exp = t.lower().partition("e")
+        decimals = len(mant.partition(".")[2])
+        return 0.5 * 10 ** (int(exp) - decimals)
+    decimals = len(t.partition(".")[2])
+    return 0.5 * 10 ** (-decimals)
+
+
+def parse_printed(text: str) -> float:
+    return float(text.strip().replace("−", "-"))
+
+
+def is_missing(value: Any) -> bool:
+    return value is None or (isinstance(value, str) and value.strip() in ("", "—", "-"))
+
+
+def fmt(v: float | None, digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    return f"{v:.{digits}g}" if abs(v) >= 1e-3 or v == 0 else f"{v:.3e}"

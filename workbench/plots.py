@@ -1,0 +1,69 @@
+"""Plotly figures of responses: states and inputs, several runs overlaid."""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
+           "#7f7f7f", "#bcbd22", "#17becf")
+
+
+def _label(result) -> str:
+    return result.scenario.name or f"{result.model.name} ({result.model.preset})"
+
+
+def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
+                    inputs: Sequence[str] | None = None, labels: Sequence[str] | None = None,
+                    title: str = "", columns: int = 2) -> go.Figure:
+    """One subplot per signal; every result drawn in each subplot it has the signal for.
+
+    Angles are shown in degrees. ``states``/``inputs`` default to the union over results
+    (positions, angles and inputs; velocities only when asked for).
+    """
+    labels = list(labels) if labels else [_label(r) for r in results]
+    if states is None:
+        states = []
+        for r in results:
+            for n in r.model.state_names:
+                if n not in states and not (n.endswith("_dot") or n in ("vx", "vy", "vz", "p", "q", "r")):
+                    states.append(n)
+    if inputs is None:
+        inputs = []
+        for r in results:
+            inputs += [n for n in r.model.input_names if n not in inputs]
+    signals = [("state", n) for n in states] + [("input", n) for n in inputs]
+    rows = max(1, math.ceil(len(signals) / columns))
+    titles = []
+    for kind, n in signals:
+        angle = any(kind == "state" and n in r.model.state_names and r.model.is_angle(n)
+                    for r in results)
+        titles.append(f"{n} ({'deg' if angle else _unit(kind, n)})")
+    fig = make_subplots(rows=rows, cols=columns, subplot_titles=titles, shared_xaxes=True,
+                        vertical_spacing=min(0.08, 0.5 / rows))
+    for j, (r, lab) in enumerate(zip(results, labels)):
+        color = PALETTE[j % len(PALETTE)]
+        for k, (kind, n) in enumerate(signals):
+            names = r.model.state_names if kind == "state" else r.model.input_names
+            if n not in names:
+                continue
+            y = r.state(n) if kind == "state" else r.input(n)
+            if kind == "state" and r.model.is_angle(n):
+                y = np.degrees(y)
+            fig.add_trace(go.Scatter(x=r.sim.t, y=y, name=lab, legendgroup=lab,
+                                     showlegend=k == 0, line={"color": color, "width": 1.6}),
+                          row=k // columns + 1, col=k % columns + 1)
+    fig.update_layout(title=title, height=max(320, 230 * rows), margin={"t": 70, "l": 50, "r": 20},
+                      legend={"orientation": "h", "y": -0.04})
+    fig.update_xaxes(title_text="t (s)", row=rows)
+    return fig
+
+
+def _unit(kind: str, name: str) -> str:
+    if kind == "input":
+        return "N" if name in ("F1", "F2", "U1") else "N·m"
+    return "m"

@@ -1,0 +1,411 @@
+"""``workbench reproduce``: rerun the thesis experiments, write a Markdown and HTML report.
+
+Each table cell puts our number next to the thesis number with a verdict:
+
+* ``match`` — within the experiment's tolerance (matrices: within half a unit of the
+  last printed digit);
+* ``differs`` — outside it; the cell's note (from the experiment file, spec §15/§19)
+  says why, or the report says the difference is unexplained;
+* ``not comparable`` — the thesis quantity is undefined (its "average cost" J, E10);
+* ``failed`` — our run diverged or could not be built; the reason is shown.
+
+Nothing here is fitted or stored to match: every number is computed in this run.
+"""
+
+from __future__ import annotations
+
+import html
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+import models
+from controllers import diagonal, lqr_gain
+
+from .experiments import (Experiment, Runner, deep_merge, fmt, get_experiment, is_missing,
+                          list_experiments, lookup, parse_printed, printed_tolerance)
+from .plots import response_figure
+
+__all__ = ["list_experiments", "reproduce", "evaluate"]
+
+
+NOT_APPLICABLE = "n/a"
+
+
+@dataclass
+class Cell:
+    row: str
+    vehicle: str
+    column: str
+    thesis: str
+    ours: str
+    verdict: str
+    note: str = ""
+    extra: dict[str, str] = field(default_factory=dict)  # other presets' values
+
+
+@dataclass
+class Section:
+    experiment: Experiment
+    cells: list[Cell]
+    checks: list[tuple[str, str, str]]  # (claim, preset, outcome)
+    figures: list[Any]
+    seconds: float
+    failures: list[str] = field(default_factory=list)
+
+
+# -- matrices -------------------------------------------------------------------------
+def _matrix(spec: dict) -> np.ndarray:
+    model = models.get(spec["model"], spec.get("preset", "thesis"), **spec.get("params", {}))
+    if spec.get("design", True):
+        model = model.design
+    what = spec["what"]
+    if what in ("Ad", "Bd"):
+        d = model.discretize(Ts=spec.get("Ts", models.TS))
+        return d.Ad if what == "Ad" else d.Bd
+    if what == "K":
+        A, B = model.linearize()
+        Q = diagonal(spec["Q"], model.state_names, "Q")
+        R = diagonal(spec["R"], model.input_names, "R")
+        return lqr_gain(A, B, Q, R, Ts=spec.get("Ts"))
+    raise ValueError(f"unknown matrix {what!r}")
+
+
+def _run_matrices(exp: Experiment) -> list[Cell]:
+    cells = []
+    for spec in exp.data["matrices"]:
+        M = _matrix(spec)
+        notes = spec.get("notes", {})
+        printed = spec["printed"]
+        if np.shape(printed) != M.shape:
+            raise ValueError(f"{exp.id}: printed {spec['label']} has shape {np.shape(printed)}, "
+                             f"computed {M.shape}")
+        rows = spec.get("row_names", [str(i + 1) for i in range(M.shape[0])])
+        cols = spec.get("col_names", [str(j + 1) for j in range(M.shape[1])])
+        for i in range(M.shape[0]):
+            for j in range(M.shape[1]):
+                text = printed[i][j]
+                note = notes.get(f"{i + 1},{j + 1}", "")
+                if is_missing(text):
+                    verdict = "not printed"
+                else:
+                    tol = printed_tolerance(text) * 1.0001
+                    ok = abs(M[i, j] - parse_printed(text)) <= tol
+                    verdict = "match" if ok else "differs"
+                    if not ok and not note:
+                        note = "unexplained"
+                cells.append(Cell(f"{rows[i]}", spec["label"], cols[j], text, f"{M[i, j]:.6g}",
+                                  verdict, note))
+    return cells
+
+
+# -- tables and figures -----------------------------------------------------------------
+def _runs(exp: Experiment) -> list[dict]:
+    """Every run of a table/figure as {row, vehicle, label, scenario(preset)} templates."""
+    d = exp.data
+    base = d.get("base", {})
+    runs = []
+    if exp.kind == "table":
+        axes = d.get("expand_axes")
+        for ri, row in enumerate(d["rows"]):
+            for veh in d["vehicles"]:
+                scn = deep_merge(deep_merge(base, {"model": veh["model"]}), veh.get("scenario", {}))
+                scn = deep_merge(scn, row.get("all", {}))
+                scn = deep_merge(scn, row.get(veh["key"], {}))
+                for ai, axis in enumerate(axes or [None]):
+                    s = scn if axis is None else deep_merge(scn, {"reference": {axis: 1.0}})
+                    runs.append({"row": row["label"], "row_index": ri, "axis": axis,
+                                 "axis_index": ai, "vehicle": veh["key"],
+                                 "vehicle_label": veh.get("label", veh["key"]), "scenario": s})
+    else:
+        for ci, case in enumerate(d["cases"]):
+            scn = deep_merge(base, case.get("scenario", {}))
+            runs.append({"row": case["label"], "row_index": ci, "axis": None, "axis_index": 0,
+                         "vehicle": case.get("key", case["label"]),
+                         "vehicle_label": case["label"], "scenario": scn})
+    return runs
+
+
+def _cell_value(runner: Runner, scenario: dict, preset: str, metric: str
+                ) -> tuple[float | None, str]:
+    """(value, failure reason) of one metric of one run under a preset."""
+    try:
+        result = runner.run(deep_merge(scenario, {"preset": preset}))
+    except models.ConfigError as exc:
+        return None, f"setup failed: {exc}"
+    if result.status != "ok":
+        return None, f"{result.status}: {result.reason}"
+    try:
+        return lookup(result, metric), ""
+    except models.ConfigError:
+        return None, NOT_APPLICABLE
+
+
+def _thesis_value(column: dict, run: dict) -> Any:
+    values = column.get("thesis", {}).get(run["vehicle"])
+    if values is None:
+        return None
+    v = values[run["row_index"]]
+    if run["axis"] is not None:
+        v = v[run["axis_index"]] if isinstance(v, list) else v
+    return v
+
+
+def _note(exp: Experiment, row: str, vehicle: str, column: str) -> str:
+    texts = []
+    for n in exp.data.get("notes", []):
+        if (n.get("row", row) in (row, "*") and n.get("vehicle", vehicle) in (vehicle, "*")
+                and n.get("column", column) in (column, "*")):
+            texts.append(n["text"])
+    return " ".join(texts)
+
+
+def _run_table(exp: Experiment, runner: Runner) -> tuple[list[Cell], list[tuple[str, str, str]]]:
+    d = exp.data
+    cells = []
+    values: dict[tuple, float | None] = {}
+    for run in _runs(exp):
+        for col in d["columns"]:
+            metric = col["metric"].replace("{axis}", run["axis"] or "")
+            label = col["label"] + (f" ({run['axis']})" if run["axis"] else "")
+            ours, why = _cell_value(runner, run["scenario"], exp.presets[0], metric)
+            values[(exp.presets[0], run["row"], run["axis"], run["vehicle"], col["label"])] = ours
+            extra = {}
+            for preset in exp.presets[1:]:
+                other, other_why = _cell_value(runner, run["scenario"], preset, metric)
+                values[(preset, run["row"], run["axis"], run["vehicle"], col["label"])] = other
+                extra[preset] = fmt(other) if not other_why else other_why.split(":")[0]
+            thesis = _thesis_value(col, run)
+            note = _note(exp, run["row"], run["vehicle"], col["label"])
+            if why:
+                verdict, ours_text = "failed", why
+            else:
+                ours_text = fmt(ours)
+                verdict = _verdict(col, thesis, ours)
+            if verdict == "differs" and not note:
+                note = "unexplained"
+            cells.append(Cell(run["row"], run["vehicle_label"], label,
+                              "—" if is_missing(thesis) else str(thesis), ours_text, verdict,
+                              note, extra))
+    return cells, _table_checks(exp, values)
+
+
+def _verdict(col: dict, thesis: Any, ours: float | None) -> str:
+    if not col.get("compare", True):
+        return "not comparable"
+    if is_missing(thesis):
+        return "no thesis value"
+    if ours is None:
+        return "differs"
+    return "match" if abs(ours - float(thesis)) <= col.get("tolerance", 0.0) + 1e-12 else "differs"
+
+
+def _table_checks(exp: Experiment, values: dict) -> list[tuple[str, str, str]]:
+    """For columns with ``better``: in how many rows the appendage vehicle wins."""
+    d = exp.data
+    out = []
+    keys = [v["key"] for v in d["vehicles"]]
+    if len(keys) != 2:
+        return out
+    conv, app = keys
+    axes = d.get("expand_axes") or [None]
+    for col in d["columns"]:
+        if "better" not in col:
+            continue
+        for preset in exp.presets:
+            wins, total, failed = 0, 0, 0
+            for row in d["rows"]:
+                for axis in axes:
+                    a = values.get((preset, row["label"], axis, app, col["label"]))
+                    c = values.get((preset, row["label"], axis, conv, col["label"]))
+                    if a is None or c is None:
+                        failed += 1
+                        continue
+                    total += 1
+                    lower = col["better"] == "lower"
+                    wins += (a < c) if lower else (a > c)
+            claim = col.get("claim", f"{col['label']}: {col['better']} with the appendage")
+            outcome = f"appendage better in {wins}/{total} runs"
+            if failed:
+                outcome += f" ({failed} not comparable: a run failed)"
+            out.append((claim, preset, outcome + (" — holds" if total and wins == total
+                                                  else " — does not hold everywhere")))
+    return out
+
+
+def _run_figure(exp: Experiment, runner: Runner) -> tuple[list[Cell], list, list]:
+    d = exp.data
+    cells: list[Cell] = []
+    runs = _runs(exp)
+    for run in runs:
+        for col in d.get("columns", []):
+            ours, why = _cell_value(runner, run["scenario"], exp.presets[0], col["metric"])
+            extra = {}
+            for preset in exp.presets[1:]:
+                other, other_why = _cell_value(runner, run["scenario"], preset, col["metric"])
+                extra[preset] = fmt(other) if not other_why else other_why.split(":")[0]
+            thesis = _thesis_value(col, {**run, "vehicle": run["vehicle"]})
+            if why == NOT_APPLICABLE:
+                verdict, ours_text = "n/a", "—"
+            else:
+                verdict = "failed" if why else _verdict(col, thesis, ours)
+                ours_text = why or fmt(ours)
+            cells.append(Cell(run["row"], "", col["label"],
+                              "—" if is_missing(thesis) else str(thesis), ours_text, verdict,
+                              _note(exp, run["row"], "*", col["label"]), extra))
+    checks = []
+    by_key = {run["vehicle"]: run for run in runs}
+    for chk in d.get("checks", []):
+        for preset in exp.presets:
+            checks.append((chk["text"], preset, _check(runner, by_key, chk, preset)))
+    figures = []
+    for plot in d.get("plots", []):
+        for preset in plot.get("presets", exp.presets[:1]):
+            results, labels = [], []
+            for key in plot["cases"]:
+                try:
+                    res = runner.run(deep_merge(by_key[key]["scenario"], {"preset": preset}))
+                except models.ConfigError:
+                    continue
+                results.append(res)
+                labels.append(by_key[key]["vehicle_label"])
+            if results:
+                figures.append(response_figure(results, states=plot.get("states"),
+                                               inputs=plot.get("inputs", []), labels=labels,
+                                               title=f"{plot['title']} — preset {preset}"))
+    return cells, checks, figures
+
+
+def _check(runner: Runner, by_key: dict, chk: dict, preset: str) -> str:
+    def side(spec: dict) -> tuple[float | None, str]:
+        if "value" in spec:
+            return float(spec["value"]), ""
+        return _cell_value(runner, by_key[spec["case"]]["scenario"], preset, spec["metric"])
+
+    left, lw = side(chk["left"])
+    right, rw = side(chk["right"])
+    if lw or rw:
+        return f"cannot tell: {lw or rw}"
+    if left is None or right is None:
+        return "cannot tell: a value is undefined (e.g. the response never settled)"
+    op = chk["op"]
+    ok = {"<": left < right, "<=": left <= right, ">": left > right, ">=": left >= right}[op]
+    return f"{fmt(left)} {op} {fmt(right)}: {'confirmed' if ok else 'not confirmed'}"
+
+
+def evaluate(exp: Experiment, runner: Runner | None = None) -> Section:
+    """Run one experiment and collect its cells, checks and figures."""
+    runner = runner or Runner()
+    start = time.perf_counter()
+    checks: list = []
+    figures: list = []
+    if exp.kind == "matrices":
+        cells = _run_matrices(exp)
+    elif exp.kind == "table":
+        cells, checks = _run_table(exp, runner)
+    else:
+        cells, checks, figures = _run_figure(exp, runner)
+    return Section(exp, cells, checks, figures, time.perf_counter() - start)
+
+
+# -- report -----------------------------------------------------------------------------
+def _counts(cells: Sequence[Cell]) -> str:
+    tally: dict[str, int] = {}
+    for c in cells:
+        tally[c.verdict] = tally.get(c.verdict, 0) + 1
+    return ", ".join(f"{v} {k}" for k, v in sorted(tally.items()))
+
+
+def _markdown(sections: Sequence[Section]) -> str:
+    lines = ["# Thesis reproduction report", "",
+             "Every number below was computed by `workbench reproduce` in this run. "
+             "Verdicts: *match* (within the stated tolerance), *differs* (with the reason, "
+             "or 'unexplained'), *not comparable* (the thesis quantity is undefined), "
+             "*failed* (our run diverged).", ""]
+    for s in sections:
+        d = s.experiment.data
+        lines += [f"## {s.experiment.title}", "", f"*{d.get('source', '')}* — id "
+                  f"`{s.experiment.id}`, {len(s.cells)} cells ({_counts(s.cells)}), "
+                  f"{s.seconds:.1f} s", ""]
+        if d.get("setup"):
+            lines += [d["setup"].strip(), ""]
+        if d.get("claim"):
+            lines += [f"**Thesis claim:** {d['claim'].strip()}", ""]
+        presets = s.experiment.presets
+        extra_heads = [f"ours ({p})" for p in presets[1:]]
+        head = ["row", "vehicle / matrix", "quantity", "thesis", f"ours ({presets[0]})",
+                "verdict", *extra_heads, "note"]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for c in s.cells:
+            row = [c.row, c.vehicle, c.column, c.thesis, c.ours, c.verdict,
+                   *(c.extra.get(p, "") for p in presets[1:]), c.note]
+            lines.append("| " + " | ".join(str(v).replace("|", "/") for v in row) + " |")
+        lines.append("")
+        if s.checks:
+            lines += ["**Claims checked:**", ""]
+            lines += [f"- {claim} — *{preset}*: {outcome}" for claim, preset, outcome in s.checks]
+            lines.append("")
+        if d.get("discussion"):
+            lines += [d["discussion"].strip(), ""]
+    return "\n".join(lines)
+
+
+def _html(sections: Sequence[Section], markdown_text: str) -> str:
+    parts = ["<!doctype html><html><head><meta charset='utf-8'>",
+             "<title>Thesis reproduction report</title><style>",
+             "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}",
+             "table{border-collapse:collapse;font-size:13px;margin:1em 0}",
+             "td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}",
+             ".match{background:#e6f4ea}.differs{background:#fdecea}.failed{background:#fde2c8}",
+             "</style></head><body><h1>Thesis reproduction report</h1>"]
+    first = True
+    for s in sections:
+        d = s.experiment.data
+        presets = s.experiment.presets
+        parts.append(f"<h2>{html.escape(s.experiment.title)}</h2><p><i>"
+                     f"{html.escape(d.get('source', ''))}</i> — {len(s.cells)} cells "
+                     f"({html.escape(_counts(s.cells))})</p>")
+        for key in ("setup", "claim"):
+            if d.get(key):
+                parts.append(f"<p><b>{key.title()}:</b> {html.escape(d[key].strip())}</p>")
+        head = ["row", "vehicle / matrix", "quantity", "thesis", f"ours ({presets[0]})",
+                "verdict", *[f"ours ({p})" for p in presets[1:]], "note"]
+        parts.append("<table><tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>")
+        for c in s.cells:
+            vals = [c.row, c.vehicle, c.column, c.thesis, c.ours, c.verdict,
+                    *(c.extra.get(p, "") for p in presets[1:]), c.note]
+            parts.append(f"<tr class='{c.verdict.split()[0]}'>"
+                         + "".join(f"<td>{html.escape(str(v))}</td>" for v in vals) + "</tr>")
+        parts.append("</table>")
+        if s.checks:
+            parts.append("<ul>" + "".join(
+                f"<li>{html.escape(c)} — <i>{p}</i>: {html.escape(o)}</li>" for c, p, o in s.checks)
+                + "</ul>")
+        if d.get("discussion"):
+            parts.append(f"<p>{html.escape(d['discussion'].strip())}</p>")
+        for fig in s.figures:
+            parts.append(fig.to_html(full_html=False, include_plotlyjs=first))
+            first = False
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def reproduce(ids: Sequence[str] | None = None, *, out_dir: Path = Path("reports"),
+              progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Run the named experiments (default: all) and write ``report.md`` and ``report.html``."""
+    exps = [get_experiment(i) for i in ids] if ids else list_experiments()
+    runner = Runner(progress=progress)
+    sections = []
+    for exp in exps:
+        if progress:
+            progress(f"{exp.id}: {exp.title}")
+        sections.append(evaluate(exp, runner))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    md = _markdown(sections)
+    paths = [out_dir / "report.md", out_dir / "report.html"]
+    paths[0].write_text(md, encoding="utf-8")
+    paths[1].write_text(_html(sections, md), encoding="utf-8")
+    return paths
