@@ -70,6 +70,10 @@ class LQR:
         """The continuous law, x (n,) → u (k,)."""
         return self.u_e - self.K @ (x - self.x_ref)
 
+    def law_batch(self, X: np.ndarray) -> np.ndarray:
+        """The law on a stack of states (m, n) → inputs (m, k)."""
+        return self.u_e - (X - self.x_ref) @ self.K.T
+
     def step(self, t: float, x: np.ndarray) -> np.ndarray:
         return self.u_e - self.K @ (np.asarray(x) - self.x_ref)
 

@@ -95,7 +95,9 @@ def simulate(plant: Plant, controller, x0: np.ndarray, duration: float, *,
         except (Divergence, Cancelled) as exc:
             x = exc.states
             status, why = _ended(exc)
-        u = plant.saturate_array(np.array([law(row) for row in x]))
+        batch = getattr(controller, "law_batch", None)
+        u = batch(x) if batch else np.array([law(row) for row in x])
+        u = plant.saturate_array(u)
     else:
         x, u, status, why = _run_sampled(plant, controller, x0, t, output_dt, check)
     stats = controller.stats()

@@ -21,12 +21,16 @@ class _Printer(PythonCodePrinter):
     def _print_sqrtp(self, expr):
         return f"_sqrtp({self._print(expr.args[0])})"
 
+    def _print_dsqrtp(self, expr):
+        return f"_dsqrtp({self._print(expr.args[0])})"
+
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.args
+        # Outer parentheses matter: the Mul printer puts a denominator's Pow after "/".
         if exp == 2:
-            return f"({self._print(base)})*({self._print(base)})"
+            return f"(({self._print(base)})*({self._print(base)}))"
         if exp == -1:
-            return f"1.0/({self._print(base)})"
+            return f"(1.0/({self._print(base)}))"
         return super()._print_Pow(expr, rational=rational)
 
 
@@ -64,7 +68,11 @@ def generate(module_name: str) -> str:
         "",
         "",
         "def _sqrtp(v):",
-        "    return sqrt(v) if v > 1e-12 else 1e-6",
+        "    return sqrt(v) if v > 1e-12 else 0.0",
+        "",
+        "",
+        "def _dsqrtp(v):",
+        "    return 0.5 / sqrt(v) if v > 1e-12 else 0.0",
         "",
         "",
         f"STATE_NAMES = {tuple(spec.state_names)!r}",

@@ -6,7 +6,7 @@ Two integrators, chosen by what the loop needs:
   fixed steps per sample. The open-loop plant between samples is non-stiff (fastest mode
   ≈ 12 rad/s), so 10 ms steps keep the error per sample below 1e-7 relative;
 * a continuous control law (the thesis' LQR loops, E8): LSODA (``scipy.integrate.odeint``)
-  at rtol 1e-9 / atol 1e-10, because the closed loop is stiff (the appendage-torque loop
+  at rtol 1e-8 / atol 1e-9, because the closed loop is stiff (the appendage-torque loop
   of K_app has a pole near −239 rad/s). The run is cut into chunks so that divergence
   stops it early.
 
@@ -28,8 +28,8 @@ from scipy.integrate import odeint
 
 from .model import Model
 
-ODE_RTOL = 1e-9
-ODE_ATOL = 1e-10
+ODE_RTOL = 1e-8
+ODE_ATOL = 1e-9
 STOP_STEP = 1e-3
 DIVERGENCE_LIMIT = 1e6
 """Any state magnitude beyond this is taken as divergence."""

@@ -13,4 +13,8 @@ class sqrtp(sp.Function):
     """
 
     def fdiff(self, argindex=1):
-        return 1 / (2 * sqrtp(self.args[0]))
+        return dsqrtp(self.args[0])
+
+
+class dsqrtp(sp.Function):
+    """Derivative of :class:`sqrtp`: 1/(2√v), and 0 where the clamp is active."""

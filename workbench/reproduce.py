@@ -154,11 +154,11 @@ def _thesis_value(column: dict, run: dict) -> Any:
     return v
 
 
-def _note(exp: Experiment, row: str, vehicle: str, column: str) -> str:
+def _note(exp: Experiment, row: str, vehicle: str, column: str, axis: str | None = None) -> str:
     texts = []
     for n in exp.data.get("notes", []):
         if (n.get("row", row) in (row, "*") and n.get("vehicle", vehicle) in (vehicle, "*")
-                and n.get("column", column) in (column, "*")):
+                and n.get("column", column) in (column, "*") and n.get("axis", axis) == axis):
             texts.append(n["text"])
     return " ".join(texts)
 
@@ -179,7 +179,7 @@ def _run_table(exp: Experiment, runner: Runner) -> tuple[list[Cell], list[tuple[
                 values[(preset, run["row"], run["axis"], run["vehicle"], col["label"])] = other
                 extra[preset] = fmt(other) if not other_why else other_why.split(":")[0]
             thesis = _thesis_value(col, run)
-            note = _note(exp, run["row"], run["vehicle"], col["label"])
+            note = _note(exp, run["row"], run["vehicle"], col["label"], run["axis"])
             if why:
                 verdict, ours_text = "failed", why
             else:
@@ -319,12 +319,32 @@ def _counts(cells: Sequence[Cell]) -> str:
     return ", ".join(f"{v} {k}" for k, v in sorted(tally.items()))
 
 
+def claims_by_preset(sections: Sequence[Section]) -> list[tuple[str, str, dict[str, str]]]:
+    """(experiment id, claim, {preset: outcome}) for every checked claim."""
+    rows: dict[tuple[str, str], dict[str, str]] = {}
+    for s in sections:
+        for claim, preset, outcome in s.checks:
+            rows.setdefault((s.experiment.id, claim), {})[preset] = outcome
+    return [(exp_id, claim, by) for (exp_id, claim), by in rows.items()]
+
+
 def _markdown(sections: Sequence[Section]) -> str:
     lines = ["# Thesis reproduction report", "",
              "Every number below was computed by `workbench reproduce` in this run. "
              "Verdicts: *match* (within the stated tolerance), *differs* (with the reason, "
              "or 'unexplained'), *not comparable* (the thesis quantity is undefined), "
              "*failed* (our run diverged).", ""]
+    claims = claims_by_preset(sections)
+    if claims:
+        lines += ["## Does the appendage still win under the `consistent` preset?", "",
+                  "The thesis' claims, checked under its own quirks (`thesis`: design/plant "
+                  "mass mismatch E1/E7, joint torque without reaction E2) and under "
+                  "`consistent` (one parameter set, reaction torque on the body):", "",
+                  "| experiment | claim | thesis | consistent |", "|---|---|---|---|"]
+        for exp_id, claim, by in claims:
+            lines.append(f"| {exp_id} | {claim} | {by.get('thesis', '—')} | "
+                         f"{by.get('consistent', '—')} |")
+        lines.append("")
     for s in sections:
         d = s.experiment.data
         lines += [f"## {s.experiment.title}", "", f"*{d.get('source', '')}* — id "
@@ -353,7 +373,7 @@ def _markdown(sections: Sequence[Section]) -> str:
     return "\n".join(lines)
 
 
-def _html(sections: Sequence[Section], markdown_text: str) -> str:
+def _html(sections: Sequence[Section]) -> str:
     parts = ["<!doctype html><html><head><meta charset='utf-8'>",
              "<title>Thesis reproduction report</title><style>",
              "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}",
@@ -361,6 +381,15 @@ def _html(sections: Sequence[Section], markdown_text: str) -> str:
              "td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}",
              ".match{background:#e6f4ea}.differs{background:#fdecea}.failed{background:#fde2c8}",
              "</style></head><body><h1>Thesis reproduction report</h1>"]
+    claims = claims_by_preset(sections)
+    if claims:
+        parts.append("<h2>Does the appendage still win under the consistent preset?</h2>"
+                     "<table><tr><th>experiment</th><th>claim</th><th>thesis</th>"
+                     "<th>consistent</th></tr>")
+        for exp_id, claim, by in claims:
+            parts.append("<tr>" + "".join(f"<td>{html.escape(v)}</td>" for v in (
+                exp_id, claim, by.get("thesis", "—"), by.get("consistent", "—"))) + "</tr>")
+        parts.append("</table>")
     first = True
     for s in sections:
         d = s.experiment.data
@@ -407,5 +436,5 @@ def reproduce(ids: Sequence[str] | None = None, *, out_dir: Path = Path("reports
     md = _markdown(sections)
     paths = [out_dir / "report.md", out_dir / "report.html"]
     paths[0].write_text(md, encoding="utf-8")
-    paths[1].write_text(_html(sections, md), encoding="utf-8")
+    paths[1].write_text(_html(sections), encoding="utf-8")
     return paths

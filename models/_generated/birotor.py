@@ -6,7 +6,11 @@ import numpy as np
 
 
 def _sqrtp(v):
-    return sqrt(v) if v > 1e-12 else 1e-6
+    return sqrt(v) if v > 1e-12 else 0.0
+
+
+def _dsqrtp(v):
+    return 0.5 / sqrt(v) if v > 1e-12 else 0.0
 
 
 STATE_NAMES = ('x', 'z', 'theta1', 'x_dot', 'z_dot', 'theta1_dot')
@@ -19,7 +23,7 @@ def f(x_, u_, p_):
     x, z, theta1, x_dot, z_dot, theta1_dot = x_
     F1, F2 = u_
     M, I_M, L, g = p_
-    c0 = 1.0/(M)
+    c0 = (1.0/(M))
     c1 = F1 + F2
     out = [x_dot, z_dot, theta1_dot, -c0*c1*sin(theta1), c0*c1*cos(theta1) - g, -1/2*L*(F1 - F2)/I_M]
     return out
@@ -31,7 +35,7 @@ def f_and_jacobians(x_, u_, p_):
     F1, F2 = u_
     M, I_M, L, g = p_
     c0 = F1 + F2
-    c1 = 1.0/(M)
+    c1 = (1.0/(M))
     c2 = c1*sin(theta1)
     c3 = -c0*c2
     c4 = c1*cos(theta1)

@@ -6,7 +6,11 @@ import numpy as np
 
 
 def _sqrtp(v):
-    return sqrt(v) if v > 1e-12 else 1e-6
+    return sqrt(v) if v > 1e-12 else 0.0
+
+
+def _dsqrtp(v):
+    return 0.5 / sqrt(v) if v > 1e-12 else 0.0
 
 
 STATE_NAMES = ('x', 'z', 'theta1', 'theta2', 'x_dot', 'z_dot', 'theta1_dot', 'theta2_dot')
@@ -20,31 +24,31 @@ def f(x_, u_, p_):
     F1, F2, tau = u_
     M, m, I_M, L, h, l, g, joint_reaction = p_
     c0 = M + m
-    c1 = 1.0/(c0)
+    c1 = (1.0/(c0))
     c2 = sin(theta1)
     c3 = F1 + F2
-    c4 = (theta1_dot)*(theta1_dot)
+    c4 = ((theta1_dot)*(theta1_dot))
     c5 = c4*h
     c6 = c5*m
     c7 = cos(theta2)
-    c8 = (theta2_dot)*(theta2_dot)
+    c8 = ((theta2_dot)*(theta2_dot))
     c9 = sin(theta2)
-    c10 = 1.0/(l)
+    c10 = (1.0/(l))
     c11 = theta1 - theta2
     c12 = cos(theta1)
     c13 = c1*m
     c14 = c13*c9
     c15 = -c1*c2*c7*m + c12*c14 + sin(c11)
     c16 = -c15
-    c17 = (h)*(h)
+    c17 = ((h)*(h))
     c18 = c17*m
-    c19 = c1*c17*(m)*(m)
-    c20 = c19*(c2)*(c2)
-    c21 = (c12)*(c12)*c19
-    c22 = 1.0/(4*I_M + c18 - c20 - c21)
+    c19 = c1*c17*((m)*(m))
+    c20 = c19*((c2)*(c2))
+    c21 = ((c12)*(c12))*c19
+    c22 = (1.0/(4*I_M + c18 - c20 - c21))
     c23 = c18*c22
-    c24 = c13*(c7)*(c7) + c13*(c9)*(c9) - 1
-    c25 = (c16)*(c16)*c23 + c24
+    c24 = c13*((c7)*(c7)) + c13*((c9)*(c9)) - 1
+    c25 = ((c16)*(c16))*c23 + c24
     c26 = c0*g
     c27 = c12*c3
     c28 = c12*c6
@@ -82,7 +86,7 @@ def f(x_, u_, p_):
     c60 = c16*h
     c61 = (1/2)*c22*(-c10*c60*(c33*c37 + c50*c51*c60 + c57)/c25 + c50)
     c62 = c32*c39
-    out = [x_dot, z_dot, theta1_dot, theta2_dot, -c1*(c2*c3 - 1/2*c2*c6 - c45*c61*m - c59*c9 + c7*c8*l*m), -c1*(c26 - c27 + (1/2)*c28 + c31 - c41*c61 + c59*c7), -((1/2)*L*c35 + c40 + (1/2)*c42 + (1/4)*c46 + (1/2)*c48 + (1/4)*c52*c58 - 1/4*c62)/(I_M + (1/4)*c18 - 1/4*c20 - 1/4*c21), -(-1/2*c34 + (1/2)*c43*c56 - 1/2*c53*(c35*c36 + c49 - c62) + c54 + (1/2)*c55 + tau)/((l)*(l)*m*((c15)*(c15)*c23 + c24))]
+    out = [x_dot, z_dot, theta1_dot, theta2_dot, -c1*(c2*c3 - 1/2*c2*c6 - c45*c61*m - c59*c9 + c7*c8*l*m), -c1*(c26 - c27 + (1/2)*c28 + c31 - c41*c61 + c59*c7), -((1/2)*L*c35 + c40 + (1/2)*c42 + (1/4)*c46 + (1/2)*c48 + (1/4)*c52*c58 - 1/4*c62)/(I_M + (1/4)*c18 - 1/4*c20 - 1/4*c21), -(-1/2*c34 + (1/2)*c43*c56 - 1/2*c53*(c35*c36 + c49 - c62) + c54 + (1/2)*c55 + tau)/(((l)*(l))*m*(((c15)*(c15))*c23 + c24))]
     return out
 
 
@@ -92,33 +96,33 @@ def f_and_jacobians(x_, u_, p_):
     F1, F2, tau = u_
     M, m, I_M, L, h, l, g, joint_reaction = p_
     c0 = M + m
-    c1 = 1.0/(c0)
+    c1 = (1.0/(c0))
     c2 = cos(theta1)
-    c3 = (h)*(h)
+    c3 = ((h)*(h))
     c4 = c3*m
     c5 = sin(theta1)
-    c6 = (c5)*(c5)
-    c7 = (m)*(m)
+    c6 = ((c5)*(c5))
+    c7 = ((m)*(m))
     c8 = c1*c7
     c9 = c3*c8
     c10 = c6*c9
-    c11 = (c2)*(c2)
+    c11 = ((c2)*(c2))
     c12 = c11*c9
-    c13 = 1.0/(4*I_M - c10 - c12 + c4)
+    c13 = (1.0/(4*I_M - c10 - c12 + c4))
     c14 = c13*h
     c15 = c14*m
     c16 = c15*c2
-    c17 = 1.0/(l)
+    c17 = (1.0/(l))
     c18 = cos(theta2)
     c19 = c18*l
     c20 = c0*g
     c21 = F1 + F2
     c22 = c2*c21
-    c23 = (theta1_dot)*(theta1_dot)
+    c23 = ((theta1_dot)*(theta1_dot))
     c24 = c23*h
     c25 = c24*m
     c26 = c2*c25
-    c27 = (theta2_dot)*(theta2_dot)
+    c27 = ((theta2_dot)*(theta2_dot))
     c28 = c27*l
     c29 = sin(theta2)
     c30 = c29*m
@@ -161,13 +165,13 @@ def f_and_jacobians(x_, u_, p_):
     c67 = -c46*c66 + c62 + c64 + c65
     c68 = c17*(c19*c35 - c56*c61*m + c67)
     c69 = c13*c4
-    c70 = (c60)*(c60)*c69
-    c71 = (c18)*(c18)*c34
-    c72 = (c29)*(c29)*c34
+    c70 = ((c60)*(c60))*c69
+    c71 = ((c18)*(c18))*c34
+    c72 = ((c29)*(c29))*c34
     c73 = c71 + c72 - 1
     c74 = c70 + c73
     c75 = -c74
-    c76 = 1.0/(c75)
+    c76 = (1.0/(c75))
     c77 = c60*c76
     c78 = c77*h
     c79 = (1/2)*c54 + (1/2)*c68*c78
@@ -178,7 +182,7 @@ def f_and_jacobians(x_, u_, p_):
     c84 = c59*m
     c85 = c14*c84*l
     c86 = -c54*c85 + c67 + c83
-    c87 = 1.0/(c74)
+    c87 = (1.0/(c74))
     c88 = c17*c87
     c89 = c86*c88
     c90 = -c18*c27*l*m + c80*c89
@@ -186,16 +190,16 @@ def f_and_jacobians(x_, u_, p_):
     c92 = c15*c5
     c93 = (1/2)*c18*c89 + c31
     c94 = -c22 + (1/2)*c26
-    c95 = 1.0/(I_M - 1/4*c10 - 1/4*c12 + (1/4)*c4)
+    c95 = (1.0/(I_M - 1/4*c10 - 1/4*c12 + (1/4)*c4))
     c96 = (1/4)*h
     c97 = c59*c89
     c98 = c34*c44
     c99 = c36*c37 - c38*c81 + c53
     c100 = c85*c99
-    c101 = (c59)*(c59)*c69
+    c101 = ((c59)*(c59))*c69
     c102 = c101 + c73
-    c103 = 1.0/(c102)
-    c104 = c103/((l)*(l)*m)
+    c103 = (1.0/(c102))
+    c104 = c103/(((l)*(l))*m)
     c105 = c29*c5
     c106 = c105*c34
     c107 = c18*c2
@@ -231,7 +235,7 @@ def f_and_jacobians(x_, u_, p_):
     c137 = c136*c2
     c138 = (1/2)*c97*h + (1/2)*c99
     c139 = -c100 + c62 + c64 + c65 + c66*c98 + c83
-    c140 = c109*c139*c17/(c102)*(c102)
+    c140 = c109*c139*c17/((c102)*(c102))
     c141 = c29*g
     c142 = c115*c18
     c143 = -c109
@@ -240,7 +244,7 @@ def f_and_jacobians(x_, u_, p_):
     c146 = c121*c145
     c147 = c143*c68
     c148 = c77*m
-    c149 = c125 - c144*c148 + c145*c58 - c146 + 2*c147*c70/(c75)*(c75) + c147*c76
+    c149 = c125 - c144*c148 + c145*c58 - c146 + 2*c147*c70/((c75)*(c75)) + c147*c76
     c150 = -c5
     c151 = c126*c29
     c152 = c118*c126
