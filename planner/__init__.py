@@ -3,7 +3,7 @@
 Obstacle maps as data, Algorithm 1 (rectangular sampling-based neighbourhood graph with
 Bayesian termination) and Dijkstra over the overlap graph with the cost (5.6). The A-MPC
 tracking loop (Algorithm 2) builds on :meth:`Cover.find_node`, :meth:`Cover.with_grown_node`,
-:meth:`PathPlan.next` and the overlap centroids :attr:`PathPlan.references`.
+:meth:`PathPlan.next`, :meth:`PathPlan.locate` and the overlap centroids :attr:`PathPlan.references`.
 
 Layering: knows ``models.errors`` only; never imports ``workbench``.
 
@@ -11,8 +11,8 @@ Layering: knows ``models.errors`` only; never imports ``workbench``.
 >>> m = planner.load_map("thesis")
 >>> cover = planner.build_cover(m, seed=1)
 >>> plan = planner.plan_path(cover)
->>> plan.found, plan.node_indices[0] == cover.find_node(m.start)
-(True, True)
+>>> plan.found, plan.nodes[0].contains(m.start), plan.nodes[-1].contains(m.goal)
+(True, True, True)
 """
 
 from __future__ import annotations

@@ -246,7 +246,8 @@ class Cover:
     covered_area, free_area, coverage
         Exact union area of the nodes, area of ``W_free`` and their ratio.
     coverage_method
-        ``"exact"`` (rectangle unions) or the grid used for the free area when the map has polygons.
+        ``"exact"``: the node union is computed exactly by coordinate compression and the free
+        area exactly by a vertical-slab decomposition of the obstacle union (no grid estimate).
     """
 
     obstacle_map: ObstacleMap
@@ -525,7 +526,7 @@ def build_cover(
 
     final = generated[idx]
     covered = union_area(final)
-    free_area, method = obstacle_map.free_area()
+    free_area = obstacle_map.free_area()
     return Cover(
         obstacle_map=obstacle_map,
         bounds=final,
@@ -543,5 +544,5 @@ def build_cover(
         covered_area=covered,
         free_area=free_area,
         coverage=covered / free_area if free_area > 0 else 0.0,
-        coverage_method=method,
+        coverage_method="exact",
     )

@@ -188,6 +188,19 @@ class PathPlan:
             return None
         return self.node_indices[k + 1], self.overlaps[k]
 
+    def locate(self, q: Sequence[float]) -> int | None:
+        """The node of the path that holds ``q`` and is furthest along it, or ``None``.
+
+        Use this rather than :meth:`Cover.find_node` to pick ``currentNode`` for ``Path.Next``:
+        the start point usually lies in several nodes and Dijkstra's first node need not be the
+        deepest one.
+        """
+        x, z = float(q[0]), float(q[1])
+        for i in reversed(self.node_indices):
+            if self.cover.nodes[i].contains((x, z)):
+                return i
+        return None
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (without the cover)."""
         return {

@@ -647,21 +647,64 @@ class ObstacleMap:
 
     # ---- areas -----------------------------------------------------------------------------
 
-    def free_area(self, *, grid: int = 1000) -> tuple[float, str]:
-        """Area of ``W_free`` (m²) and how it was obtained.
+    def obstacle_area(self) -> float:
+        """Exact area of the union of the obstacles (m²); overlapping obstacles count once.
 
-        Exact (union of rectangles on the compressed coordinate grid) when all obstacles are
-        rectangles; otherwise estimated on a ``grid × grid`` lattice of cell midpoints.
+        Vertical-slab decomposition: between consecutive x-coordinates of vertices and edge
+        crossings every obstacle's cross-section is an interval with linear ends and their order
+        does not change, so the union length is linear in x and the midpoint rule is exact.
         """
-        W = self.workspace
-        if not self._polys:
-            return W.area - union_area(self._rects), "exact"
-        xs = W.xmin + (np.arange(grid) + 0.5) * W.width / grid
-        zs = W.zmin + (np.arange(grid) + 0.5) * W.height / grid
-        n_free = 0
-        for z in zs:  # row by row to bound memory
-            n_free += int(self.free_mask(np.column_stack([xs, np.full(grid, z)])).sum())
-        return W.area * n_free / grid**2, f"grid {grid}x{grid}"
+        shapes = [np.array([[o.xmin, o.zmin], [o.xmax, o.zmin], [o.xmax, o.zmax], [o.xmin, o.zmax]])
+                  if isinstance(o, Rect) else o.as_array() for o in self.obstacles]
+        if not shapes:
+            return 0.0
+        a = np.vstack(shapes)
+        b = np.vstack([np.roll(v, -1, axis=0) for v in shapes])
+        xs = [a[:, 0]]
+        # crossings of every pair of edges (parametric segment intersection)
+        d1 = (b - a)[:, None, :]
+        d2 = (b - a)[None, :, :]
+        den = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+        w = a[None, :, :] - a[:, None, :]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (w[..., 0] * d2[..., 1] - w[..., 1] * d2[..., 0]) / den
+            u = (w[..., 0] * d1[..., 1] - w[..., 1] * d1[..., 0]) / den
+        ok = (np.abs(den) > 1e-15) & (t >= 0) & (t <= 1) & (u >= 0) & (u <= 1)
+        xs.append(a[:, None, 0].repeat(len(a), axis=1)[ok] + t[ok] * d1[..., 0].repeat(len(a), axis=1)[ok])
+        grid = np.unique(np.concatenate(xs))
+        total = 0.0
+        for x0, x1 in zip(grid[:-1], grid[1:]):
+            if x1 - x0 <= 0:
+                continue
+            xm = 0.5 * (x0 + x1)
+            spans = [s for s in (_cross_section(v, xm) for v in shapes) if s is not None]
+            if spans:
+                spans.sort()
+                length, lo, hi = 0.0, spans[0][0], spans[0][1]
+                for s_lo, s_hi in spans[1:]:
+                    if s_lo > hi:
+                        length += hi - lo
+                        lo, hi = s_lo, s_hi
+                    else:
+                        hi = max(hi, s_hi)
+                total += (x1 - x0) * (length + hi - lo)
+        return float(total)
+
+    def free_area(self) -> float:
+        """Exact area of ``W_free`` (m²): ``area(W) − area(∪ obstacles)`` (obstacles lie inside W)."""
+        return self.workspace.area - self.obstacle_area()
+
+
+def _cross_section(v: np.ndarray, x: float) -> tuple[float, float] | None:
+    """``[zmin, zmax]`` of a convex polygon on the vertical line through ``x`` (``None`` if missed)."""
+    if not (v[:, 0].min() < x < v[:, 0].max()):
+        return None
+    w = np.roll(v, -1, axis=0)
+    cross = (v[:, 0] - x) * (w[:, 0] - x) <= 0
+    cross &= v[:, 0] != w[:, 0]
+    t = (x - v[cross, 0]) / (w[cross, 0] - v[cross, 0])
+    z = v[cross, 1] + t * (w[cross, 1] - v[cross, 1])
+    return float(z.min()), float(z.max())
 
 
 # --------------------------------------------------------------------------------------------
