@@ -41,6 +41,19 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
     K = np.asarray(K)
     if not np.all(np.isfinite(K)):
         raise ConfigError("weights", "the Riccati solution is not finite for these weights")
+    # A Riccati solver can return a gain that leaves modes on the stability boundary when
+    # Q hides them (e.g. Q = 0 on a double integrator): check the closed loop itself.
+    if Ts:
+        d = zoh(A, B, Ts)
+        worst = np.abs(np.linalg.eigvals(d.Ad - d.Bd @ K)).max()
+        unstable = worst >= 1 - 1e-9
+    else:
+        worst = np.linalg.eigvals(A - B @ K).real.max()
+        unstable = worst >= -1e-9
+    if unstable:
+        raise ConfigError("weights", "these weights give no stabilizing LQR gain (a closed-loop "
+                          f"pole stays at {worst:.3g}{'' if not Ts else ' in magnitude'}: weight "
+                          "the states whose motion Q does not see)")
     return K
 
 

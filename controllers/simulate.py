@@ -19,6 +19,10 @@ import numpy as np
 from models.plant import Divergence, Plant, divergence_reason
 
 
+RK4_STEP = 0.005
+"""Integration step (s) for inputs held between samples; see models.plant."""
+
+
 class Cancelled(Exception):
     """A newer request superseded this run."""
 
@@ -127,7 +131,7 @@ def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):
             for _ in range(per):
                 if len(xs) == len(t):
                     break
-                x = plant.hold(x, u, h, substeps=max(1, round(h / 0.01)))
+                x = plant.hold(x, u, h, substeps=max(1, round(h / RK4_STEP)))
                 xs.append(x)
                 us.append(u)
             k += 1

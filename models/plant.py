@@ -2,9 +2,10 @@
 
 Two integrators, chosen by what the loop needs:
 
-* inputs held over a sample (sampled controllers, MPC): classical RK4 with ``substeps``
-  fixed steps per sample. The open-loop plant between samples is non-stiff (fastest mode
-  ≈ 12 rad/s), so 10 ms steps keep the error per sample below 1e-7 relative;
+* inputs held over a sample (sampled controllers, MPC): classical RK4 with fixed 5 ms
+  steps. The open-loop plant between samples is non-stiff (fastest mode ≈ 12 rad/s); at
+  states far from hover (angles ±30°, rates ±30°/s) the error over one 0.05 s sample is
+  below 5e-7 against an rtol 1e-12 reference (tests/test_simulation.py);
 * a continuous control law (the thesis' LQR loops, E8): LSODA (``scipy.integrate.odeint``)
   at rtol 1e-8 / atol 1e-9, because the closed loop is stiff (the appendage-torque loop
   of K_app has a pole near −239 rad/s). The run is cut into chunks so that divergence
@@ -143,7 +144,7 @@ class Plant:
 
     # -- integrators ---------------------------------------------------------------------
     def hold(self, x: Sequence[float], u: Sequence[float], duration: float,
-             substeps: int = 5) -> list:
+             substeps: int = 10) -> list:
         """State after ``duration`` seconds with the (saturated) input held constant."""
         u = self.saturate(u)
         steps = max(substeps, math.ceil(duration / STOP_STEP)) if self.stops else substeps

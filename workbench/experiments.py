@@ -91,6 +91,38 @@ def lookup(result: Result, path: str) -> float | None:
     return None if node is None else float(node)
 
 
+def runs(exp: Experiment) -> list[dict]:
+    """Every run of a table or figure experiment, in report order.
+
+    Each item has ``row`` (row or case label), ``vehicle`` (vehicle key or case key),
+    ``vehicle_label``, ``axis`` (for ``expand_axes`` tables, else None), index fields, and
+    ``scenario``: a plain scenario dict (no preset: the experiment's presets apply) that
+    :meth:`Scenario.from_dict` accepts — what the GUI loads as a teaching preset.
+    """
+    d = exp.data
+    base = d.get("base", {})
+    runs = []
+    if exp.kind == "table":
+        axes = d.get("expand_axes")
+        for ri, row in enumerate(d["rows"]):
+            for veh in d["vehicles"]:
+                scn = deep_merge(deep_merge(base, {"model": veh["model"]}), veh.get("scenario", {}))
+                scn = deep_merge(scn, row.get("all", {}))
+                scn = deep_merge(scn, row.get(veh["key"], {}))
+                for ai, axis in enumerate(axes or [None]):
+                    s = scn if axis is None else deep_merge(scn, {"reference": {axis: 1.0}})
+                    runs.append({"row": row["label"], "row_index": ri, "axis": axis,
+                                 "axis_index": ai, "vehicle": veh["key"],
+                                 "vehicle_label": veh.get("label", veh["key"]), "scenario": s})
+    else:
+        for ci, case in enumerate(d["cases"]):
+            scn = deep_merge(base, case.get("scenario", {}))
+            runs.append({"row": case["label"], "row_index": ci, "axis": None, "axis_index": 0,
+                         "vehicle": case.get("key", case["label"]),
+                         "vehicle_label": case["label"], "scenario": scn})
+    return runs
+
+
 @dataclass
 class Runner:
     """Runs scenarios once each (several cells often share a run)."""

@@ -26,7 +26,7 @@ import models
 from controllers import diagonal, lqr_gain
 
 from .experiments import (Experiment, Runner, deep_merge, fmt, get_experiment, is_missing,
-                          list_experiments, lookup, parse_printed, printed_tolerance)
+                          list_experiments, lookup, parse_printed, printed_tolerance, runs)
 from .plots import response_figure
 
 __all__ = ["list_experiments", "reproduce", "evaluate"]
@@ -103,32 +103,6 @@ def _run_matrices(exp: Experiment) -> list[Cell]:
 
 
 # -- tables and figures -----------------------------------------------------------------
-def _runs(exp: Experiment) -> list[dict]:
-    """Every run of a table/figure as {row, vehicle, label, scenario(preset)} templates."""
-    d = exp.data
-    base = d.get("base", {})
-    runs = []
-    if exp.kind == "table":
-        axes = d.get("expand_axes")
-        for ri, row in enumerate(d["rows"]):
-            for veh in d["vehicles"]:
-                scn = deep_merge(deep_merge(base, {"model": veh["model"]}), veh.get("scenario", {}))
-                scn = deep_merge(scn, row.get("all", {}))
-                scn = deep_merge(scn, row.get(veh["key"], {}))
-                for ai, axis in enumerate(axes or [None]):
-                    s = scn if axis is None else deep_merge(scn, {"reference": {axis: 1.0}})
-                    runs.append({"row": row["label"], "row_index": ri, "axis": axis,
-                                 "axis_index": ai, "vehicle": veh["key"],
-                                 "vehicle_label": veh.get("label", veh["key"]), "scenario": s})
-    else:
-        for ci, case in enumerate(d["cases"]):
-            scn = deep_merge(base, case.get("scenario", {}))
-            runs.append({"row": case["label"], "row_index": ci, "axis": None, "axis_index": 0,
-                         "vehicle": case.get("key", case["label"]),
-                         "vehicle_label": case["label"], "scenario": scn})
-    return runs
-
-
 def _cell_value(runner: Runner, scenario: dict, preset: str, metric: str
                 ) -> tuple[float | None, str]:
     """(value, failure reason) of one metric of one run under a preset."""
@@ -167,7 +141,7 @@ def _run_table(exp: Experiment, runner: Runner) -> tuple[list[Cell], list[tuple[
     d = exp.data
     cells = []
     values: dict[tuple, float | None] = {}
-    for run in _runs(exp):
+    for run in runs(exp):
         for col in d["columns"]:
             metric = col["metric"].replace("{axis}", run["axis"] or "")
             label = col["label"] + (f" ({run['axis']})" if run["axis"] else "")
@@ -239,7 +213,7 @@ def _table_checks(exp: Experiment, values: dict) -> list[tuple[str, str, str]]:
 def _run_figure(exp: Experiment, runner: Runner) -> tuple[list[Cell], list, list]:
     d = exp.data
     cells: list[Cell] = []
-    runs = _runs(exp)
+    runs = runs(exp)
     for run in runs:
         for col in d.get("columns", []):
             ours, why = _cell_value(runner, run["scenario"], exp.presets[0], col["metric"])

@@ -92,8 +92,8 @@ class Scenario:
         except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
             kind = "JSON" if json_format else "TOML"
             raise ConfigError("scenario", f"{source} is not valid {kind}: {exc}") from None
-        if json_format and isinstance(data, dict) and "scenario" in data and "model" not in data:
-            data = data["scenario"]  # an exported result file carries its scenario
+        if json_format and isinstance(data, dict) and isinstance(data.get("scenario"), dict):
+            data = data["scenario"]  # an exported result or settings file carries its scenario
         return cls.from_dict(data)
 
     @classmethod

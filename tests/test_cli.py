@@ -1,0 +1,102 @@
+"""The headless CLI: JSON contract, output files, one-line errors, reproduce, bench."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "static" / "scenarios"
+
+
+def workbench(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, "-m", "workbench", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300,
+                          env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin",
+                               "PYTHONPATH": str(ROOT)})
+
+
+def test_run_json_has_the_contract_keys():
+    p = workbench("run", str(SCENARIOS / "birotor_appendage_lqr.toml"), "--json")
+    assert p.returncode == 0, p.stderr
+    r = json.loads(p.stdout)
+    for key in ("t", "states", "inputs", "gain", "metrics", "status", "reason"):
+        assert key in r
+    assert list(r["states"]) == ["x", "z", "theta1", "theta2", "x_dot", "z_dot", "theta1_dot",
+                                 "theta2_dot"]
+    assert list(r["inputs"]) == ["F1", "F2", "tau"]
+    assert len(r["gain"]) == 3 and len(r["gain"][0]) == 8
+    assert len(r["t"]) == len(r["states"]["x"]) == len(r["inputs"]["tau"])
+    assert r["status"] == "ok"
+    assert abs(r["metrics"]["theta1"]["peak_min_deg"] + 6.03) < 0.1
+
+
+def test_run_out_writes_json_csv_html(tmp_path):
+    p = workbench("run", str(SCENARIOS / "birotor_lqr.toml"), "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    names = sorted(f.name for f in tmp_path.iterdir())
+    assert names == ["birotor_lqr.csv", "birotor_lqr.html", "birotor_lqr.json"]
+    header = (tmp_path / "birotor_lqr.csv").read_text().splitlines()[0]
+    assert header == "t,x,z,theta1,x_dot,z_dot,theta1_dot,F1,F2"
+    assert "plotly" in (tmp_path / "birotor_lqr.html").read_text()[:200000].lower()
+
+
+def test_exported_result_json_runs_again(tmp_path):
+    p = workbench("run", str(SCENARIOS / "birotor_lqr.toml"), "--out", str(tmp_path))
+    p2 = workbench("run", str(tmp_path / "birotor_lqr.json"), "--json")
+    assert p2.returncode == 0, p2.stderr
+    first = json.loads((tmp_path / "birotor_lqr.json").read_text())
+    assert json.loads(p2.stdout)["states"]["x"] == first["states"]["x"]
+
+
+BAD = {
+    "unknown model": ('model = "hexacopter"\n', "model"),
+    "unknown state": ('model = "birotor"\n[initial]\ntheta2 = 5\n', "initial.theta2"),
+    "wrong-length weights": ('model = "birotor"\n[weights]\nQ = [1, 1]\n', "weights.Q"),
+    "negative weight": ('model = "birotor"\n[weights]\nR = [1, -1]\n', "weights.R"),
+    "non-finite weight": ('model = "birotor"\n[weights]\nQ = [1, 1, nan, 1, 1, 1]\n', "weights.Q"),
+    "singular R": ('model = "birotor"\n[weights]\nR = [1, 0]\n', "weights.R"),
+    "zero duration": ('model = "birotor"\nduration = 0\n', "duration"),
+    "unstabilizable design": ('model = "birotor"\n[weights]\nQ = [0, 0, 0, 0, 0, 0]\n', "weights"),
+    "typo key": ('model = "birotor"\nduraton = 3\n', "duraton"),
+    "reversed limits": ('model = "birotor"\ncontroller = "clqr"\n[limits]\nF1 = [30, 0]\n', "limits.F1"),
+    "bad toml": ('model = "birotor\n', "scenario"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input_is_one_line_naming_the_field(case, tmp_path):
+    text, field = BAD[case]
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    p = workbench("run", str(f))
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {field}:"), p.stderr
+    assert "Traceback" not in p.stderr
+
+
+def test_reproduce_list_and_one_experiment(tmp_path):
+    p = workbench("reproduce", "--list")
+    assert p.returncode == 0 and "table_6_3" in p.stdout and "lqr_gains" in p.stdout
+    p = workbench("reproduce", "lqr_gains", "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
+    md = (tmp_path / "report.md").read_text()
+    assert "(6.5) K_app" in md and "| match |" in md
+    assert (tmp_path / "report.html").exists()
+
+
+def test_reproduce_unknown_experiment():
+    p = workbench("reproduce", "table_9_9")
+    assert p.returncode == 2 and p.stderr.startswith("error: experiment:")
+
+
+def test_bench_json_lqr_keys():
+    p = workbench("bench", "--json", "--only", "lqr", "--quick")
+    assert p.returncode == 0, p.stderr
+    figures = json.loads(p.stdout)
+    for name in ("birotor", "birotor_appendage", "quadrotor", "quadrotor_appendage"):
+        assert figures[f"lqr_rtf.{name}"] > 1.0
+    assert all(isinstance(v, float) for v in figures.values())

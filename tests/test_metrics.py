@@ -1,0 +1,48 @@
+"""Metric definitions on signals with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from workbench.metrics import crossings, quadratic_cost, step_metrics
+
+T = np.linspace(0, 20, 20001)
+
+
+def test_first_order_step():
+    tau = 0.7
+    y = 1 - np.exp(-T / tau)
+    m = step_metrics(T, y, 1.0)
+    assert m["overshoot_pct"] == 0
+    assert m["settling_time"] == pytest.approx(tau * math.log(50), abs=2e-3)
+    assert m["steady_state_error_pct"] < 1e-6
+
+
+def test_second_order_overshoot_formula():
+    zeta, wn = 0.4, 3.0
+    wd = wn * math.sqrt(1 - zeta**2)
+    y = 1 - np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * T))
+    m = step_metrics(T, 2 + 3 * y, 5.0)  # offset start, step of 3
+    assert m["overshoot_pct"] == pytest.approx(100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)),
+                                               abs=1e-3)
+
+
+def test_regulation_crossings_ignore_ripple():
+    y = 5 * np.exp(-T) * np.cos(2 * T) + 1e-9 * np.sin(40 * T)
+    m = step_metrics(T, y, 0.0)
+    first, last = m["zero_crossing_first"], m["zero_crossing_last"]
+    assert first == pytest.approx(math.pi / 4, abs=1e-3)
+    assert last < 6.0  # the 1e-9 ripple late in the run does not count
+
+
+def test_crossings_interpolate():
+    assert crossings(np.array([0.0, 1.0]), np.array([-1.0, 3.0])) == [0.25]
+
+
+def test_quadratic_cost_of_a_constant_error():
+    t = np.linspace(0, 2, 201)
+    x = np.ones((201, 2))
+    u = np.zeros((201, 1))
+    total, mean = quadratic_cost(t, x, u, np.zeros(2), np.zeros(1), np.eye(2), np.eye(1))
+    assert total == pytest.approx(4.0) and mean == pytest.approx(2.0)

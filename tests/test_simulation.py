@@ -1,0 +1,110 @@
+"""Plant integration, closed loop, divergence, joint stops, cancellation."""
+
+import math
+import threading
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+import models
+from controllers import LQR, lqr_gain, simulate
+from models.plant import Plant
+from workbench import Scenario, run, setup
+
+
+def test_held_input_rk4_matches_a_tight_reference():
+    m = models.get("birotor_appendage")
+    x_e, u_e = m.hover()
+    x0 = x_e.copy()
+    x0[2], x0[3], x0[7] = 0.4, 1.2, 2.0
+    u = u_e + np.array([1.0, -0.5, 0.3])
+    ours = np.array(Plant(m).hold(x0, u, 0.05))
+    ref = solve_ivp(lambda t, x: m.f(x, u), (0, 0.05), x0, method="DOP853", rtol=1e-12,
+                    atol=1e-12).y[:, -1]
+    assert np.abs(ours - ref).max() < 1e-6
+
+
+@pytest.mark.parametrize("name", ["birotor_appendage", "quadrotor_appendage"])
+def test_continuous_lqr_loop_matches_a_tight_reference(name):
+    scn = Scenario.from_dict({"model": name, "duration": 5.0,
+                              "initial": {"theta1" if "birotor" in name else "theta": 10.0},
+                              "reference": {"x": 1.0},
+                              "weights": {} if "birotor" in name else
+                              {"Q": [1, 1, 1, 1, 1, 1, .1, .1, 1, 1, 1, 1, 1, 1, .1, .1]}})
+    s = setup(scn)
+    res = simulate(s.plant, s.controller, s.x0, 5.0)
+    law, f = s.controller.law, s.model.f
+    ref = solve_ivp(lambda t, x: f(x, law(x)), (0, 5.0), s.x0, method="Radau", rtol=1e-10,
+                    atol=1e-12, t_eval=res.t, jac=lambda t, x: _closed_jac(s, x))
+    assert res.status == "ok"
+    assert np.abs(res.x - ref.y.T).max() < 1e-5
+
+
+def _closed_jac(s, x):
+    A, B = s.model.linearize(x, s.controller.law(x))
+    return A - B @ s.controller.K
+
+
+def test_linear_plant_equals_the_closed_loop_matrix_exponential():
+    m = models.get("birotor")
+    A, B = m.linearize()
+    K = lqr_gain(*m.design.linearize(), np.eye(6), np.eye(2))
+    x_e, u_e = m.hover()
+    x0 = x_e + np.array([0, 0, math.radians(15), 0, 0, 0])
+    res = simulate(Plant(m, "linear"), LQR(K, x_e, u_e), x0, 3.0)
+    for k in (50, 150, 300):
+        expect = expm((A - B @ K) * res.t[k]) @ (x0 - x_e) + x_e
+        assert res.x[k] == pytest.approx(expect, abs=1e-7)
+
+
+def test_saturation_is_applied_and_recorded():
+    r = run(Scenario.from_dict({"model": "birotor_appendage", "duration": 3.0,
+                                "initial": {"theta1": 30.0}, "limits": {"tau_max": 0.5}}))
+    tau = r.input("tau")
+    assert np.abs(tau).max() == pytest.approx(0.5)
+    assert r.status == "ok"
+
+
+def test_divergence_ends_the_run_with_a_reason():
+    r = run(Scenario.from_dict({
+        "model": "birotor_appendage", "duration": 20.0, "initial": {"theta1": 5.0},
+        "reference": {"x": 1.0, "z": 1.0},
+        "weights": {"Q": [10, 1, 10, 0, 1, 1, 1, 0], "R": [1, 1, 0.01]}}))
+    assert r.status == "diverged"
+    assert "theta2" in r.reason
+    assert r.sim.t[-1] < 20.0
+    assert np.all(np.isfinite(r.sim.x))
+
+
+@pytest.mark.parametrize("kinematic", [False, True])
+def test_joint_stop_keeps_the_appendage_in_range(kinematic):
+    r = run(Scenario.from_dict({
+        "model": "birotor_appendage", "duration": 5.0, "initial": {"theta1": 30.0},
+        "params": {"joint_stop": True, "joint_stop_kinematic": kinematic}}))
+    th2 = np.degrees(r.state("theta2"))
+    assert th2.min() >= 30.0 - 1e-9 and th2.max() <= 150.0 + 1e-9
+    assert th2.min() == pytest.approx(30.0, abs=1e-6)  # it does reach the stop here
+
+
+def test_sampled_loop_holds_the_input_between_samples():
+    r = run(Scenario.from_dict({"model": "birotor", "duration": 1.0, "sample_time": 0.05,
+                                "initial": {"theta1": 10.0}}))
+    F1 = r.input("F1")
+    assert np.all(F1[0:5] == F1[0]) and F1[5] != F1[0]
+
+
+def test_cancellation_stops_a_run():
+    cancel = threading.Event()
+    cancel.set()
+    s = setup(Scenario.from_dict({"model": "quadrotor", "duration": 10.0,
+                                  "initial": {"theta": 10.0}}))
+    res = simulate(s.plant, s.controller, s.x0, 10.0, cancel=cancel)
+    assert res.status == "cancelled"
+    assert res.t[-1] < 10.0
+
+
+def test_initial_state_at_a_singularity_is_reported():
+    r = run(Scenario.from_dict({"model": "quadrotor", "initial": {"theta": 90.0}}))
+    assert r.status == "failed" and "theta" in r.reason
