@@ -219,13 +219,13 @@ def setup(scn: Scenario) -> Setup:
     x_ref = _vector_by_name(model, scn.reference, x_e)
     lo, hi = input_bounds(model, scn)
     plant = Plant(model, scn.plant, lo, hi)
-    Q, R = weights(model, scn)
     gain = None
     if scn.controller in MPC_CONTROLLERS:
         from .mpc_setup import build_mpc
 
-        controller = build_mpc(model, scn, x_ref=x_ref, Q=Q, R=R, lower=lo, upper=hi)
+        controller, Q, R = build_mpc(model, scn, x_ref=x_ref, lower=lo, upper=hi)
     else:
+        Q, R = weights(model, scn)
         if "tau_rate_max" in scn.limits:
             raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
                               "controller (mpc, ampc, ampc_ltv)")

@@ -213,8 +213,8 @@ def _table_checks(exp: Experiment, values: dict) -> list[tuple[str, str, str]]:
 def _run_figure(exp: Experiment, runner: Runner) -> tuple[list[Cell], list, list]:
     d = exp.data
     cells: list[Cell] = []
-    runs = runs(exp)
-    for run in runs:
+    all_runs = runs(exp)
+    for run in all_runs:
         for col in d.get("columns", []):
             ours, why = _cell_value(runner, run["scenario"], exp.presets[0], col["metric"])
             extra = {}
@@ -231,7 +231,7 @@ def _run_figure(exp: Experiment, runner: Runner) -> tuple[list[Cell], list, list
                               "—" if is_missing(thesis) else str(thesis), ours_text, verdict,
                               _note(exp, run["row"], "*", col["label"]), extra))
     checks = []
-    by_key = {run["vehicle"]: run for run in runs}
+    by_key = {run["vehicle"]: run for run in all_runs}
     for chk in d.get("checks", []):
         for preset in exp.presets:
             checks.append((chk["text"], preset, _check(runner, by_key, chk, preset)))

@@ -1,0 +1,105 @@
+"""Monte Carlo batches: many independent flights through a replaceable executor.
+
+Any ``concurrent.futures.Executor`` works — a process pool here, or for a cluster e.g.
+``distributed.Client(...).get_executor()`` — because each case is a plain dict handed to
+a top-level (picklable) function.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import threading
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from typing import Any, Callable, Iterable, Sequence
+
+
+def process_pool(processes: int) -> ProcessPoolExecutor:
+    """A pool whose workers start clean (forkserver), so a multi-threaded caller such as
+    the GUI server can use it safely."""
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    return ProcessPoolExecutor(max_workers=processes, mp_context=ctx)
+
+
+def run_batch(task: Callable[[dict], dict], cases: Sequence[dict], *,
+              executor: Executor | None = None, processes: int = 1,
+              cancel: threading.Event | None = None,
+              progress: Callable[[int, int], None] | None = None) -> list[dict]:
+    """``task(case)`` for every case, in case order.
+
+    Parameters
+    ----------
+    executor
+        Used as given (and not shut down). Without one, ``processes`` > 1 starts a
+        process pool for this batch; 1 runs in this process.
+    cancel
+        Set it to stop submitting and drop pending cases; the finished ones are returned.
+    progress
+        Called with (done, total) after every finished case.
+    """
+    total = len(cases)
+    results: list[dict | None] = [None] * total
+    if executor is None and processes <= 1:
+        for i, case in enumerate(cases):
+            if cancel is not None and cancel.is_set():
+                break
+            results[i] = task(case)
+            if progress:
+                progress(i + 1, total)
+        return [r for r in results if r is not None]
+    own = executor is None
+    pool = process_pool(processes) if own else executor
+    try:
+        futures = {pool.submit(task, case): i for i, case in enumerate(cases)}
+        done = 0
+        for fut in as_completed(futures):
+            results[futures[fut]] = fut.result()
+            done += 1
+            if progress:
+                progress(done, total)
+            if cancel is not None and cancel.is_set():
+                for f in futures:
+                    f.cancel()
+                break
+    finally:
+        if own:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return [r for r in results if r is not None]
+
+
+def summarize(results: Iterable[dict], key: str) -> list[dict[str, Any]]:
+    """Per value of ``key`` (e.g. the initial body angle): rates and means.
+
+    Each result needs ``status`` and may have ``violations`` (count), ``max_violation_m``
+    and ``time_to_goal_s``.
+    """
+    groups: dict[Any, list[dict]] = {}
+    for r in results:
+        groups.setdefault(r[key], []).append(r)
+    rows = []
+    for value in sorted(groups):
+        rs = groups[value]
+        n = len(rs)
+        times = [r["time_to_goal_s"] for r in rs if r.get("time_to_goal_s") is not None]
+        rows.append({
+            key: value,
+            "runs": n,
+            "success_rate": sum(r["status"] == "reached" for r in rs) / n,
+            "collision_rate": sum(r["status"] == "collision" for r in rs) / n,
+            "timeout_rate": sum(r["status"] == "timeout" for r in rs) / n,
+            "other_failure_rate": sum(r["status"] not in ("reached", "collision", "timeout")
+                                      for r in rs) / n,
+            "violation_rate": sum(r.get("violations", 0) > 0 for r in rs) / n,
+            "violations_mean": sum(r.get("violations", 0) for r in rs) / n,
+            "violation_depth_max_m": max((r.get("max_violation_m", 0.0) for r in rs), default=0.0),
+            "violations_in_first_node_share": _first_node_share(rs),
+            "time_to_goal_mean_s": sum(times) / len(times) if times else None,
+        })
+    return rows
+
+
+def _first_node_share(rs: list[dict]) -> float | None:
+    total = sum(r.get("violations", 0) for r in rs)
+    if not total:
+        return None
+    return sum(r.get("violations_first_node", 0) for r in rs) / total

@@ -1,0 +1,55 @@
+"""Scenario → MPC / A-MPC controller, with the thesis' Table 6.4 / 6.7 tuning as defaults."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers import diagonal
+from controllers.mpc import MPC, THESIS_MPC, thesis_mpc
+from controllers.weights import spans
+from models import ConfigError, Model
+
+from .scenario import Scenario
+
+_MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weights",
+                "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal"}
+
+
+def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarray,
+              upper: np.ndarray) -> tuple[MPC, np.ndarray, np.ndarray]:
+    """The controller and the (Q, R) its cost amounts to on unscaled variables.
+
+    ``[weights]`` Q / R give the MPC output / input weights (toolbox convention: they
+    weigh scaled variables, spec §10); ``[mpc]`` the horizons, rate weights, soft bounds
+    and slack weight; ``[limits]`` the input bounds and ``tau_rate_max``.
+    """
+    table = THESIS_MPC[model.name]
+    out_w = diagonal(scn.weights.get("Q", table["output_weights"]), model.state_names,
+                     "weights.Q").diagonal()
+    in_w = diagonal(scn.weights.get("R", table["input_weights"]), model.input_names,
+                    "weights.R").diagonal()
+    if in_w.min() <= 0:
+        bad = model.input_names[int(np.argmin(in_w))]
+        raise ConfigError("weights.R", f"entry {bad} is 0: every input needs a weight > 0")
+    kw = {"mode": scn.controller, "Ts": scn.sample_time, "x_ref": x_ref,
+          "output_weights": out_w, "input_weights": in_w, "u_min": lower, "u_max": upper}
+    for key, target in _MPC_OPTIONS.items():
+        if key in scn.mpc:
+            kw[target] = scn.mpc[key]
+    for key, limit in (("Np", 2000), ("Nc", 2000)):
+        if key in kw:
+            v = kw[key]
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= limit:
+                raise ConfigError(f"mpc.{key}", f"must be a whole number in [1, {limit}], "
+                                  f"got {v!r}")
+    if "Nc" in kw and kw["Nc"] > kw.get("Np", table["Np"]):
+        raise ConfigError("mpc.Nc", "the control horizon must not exceed Np")
+    if "tau_rate_max" in scn.limits:
+        if not model.spec.appendage_inputs:
+            raise ConfigError("limits.tau_rate_max", f"{model.name} has no appendage torque")
+        kw["tau_rate_max"] = scn.limits["tau_rate_max"]
+    controller = thesis_mpc(model, **kw)
+    dx, du = spans(model)
+    Q = np.diag((out_w / dx) ** 2)
+    R = np.diag((in_w / du) ** 2)
+    return controller, Q, R
