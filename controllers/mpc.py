@@ -34,9 +34,9 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 import osqp
-from scipy.linalg import expm, solve_discrete_are
+from scipy.linalg import solve_discrete_are
 
-from models import ConfigError, Model, zoh
+from models import ConfigError, Model
 from models.parameters import TS
 
 from .lqr import lqr_gain
@@ -46,17 +46,26 @@ from .weights import spans
 MODES = ("mpc", "ampc", "ampc_ltv")
 
 OSQP_SETTINGS: dict[str, Any] = {
-    "eps_abs": 1e-4,
-    "eps_rel": 1e-4,
+    "eps_abs": 1e-3,
+    "eps_rel": 1e-3,
     "max_iter": 4000,
     "polishing": False,
     "warm_starting": True,
     "verbose": False,
     "solver_type": "direct",
-    "check_termination": 10,
-    "scaling": 10,
+    "check_termination": 5,
+    "scaling": 0,
 }
-"""Defaults; ``time_limit`` is added as 0.4·Ts (a solve must end well inside a sample)."""
+"""OSQP settings (override any with ``solver_settings``).
+
+* tolerances 1e-3 (OSQP's default) on the equilibrated QP: inputs within ≈0.1 N of the
+  exact optimum (≈0.5 % of their range) at a third of the iterations of 1e-4;
+* ``scaling`` 0: :class:`controllers.qp.HorizonQP` equilibrates once itself;
+* ``check_termination`` 5: a warm-started solve typically needs 5–15 iterations;
+* ``max_iter`` 4000 (≈0.15 s) is the deterministic bound on a step; ``time_limit``,
+  added as 4·Ts, only guards against a stalled machine (it makes results timing-dependent
+  when it binds, so it should not).
+"""
 
 _PI = math.pi
 _INF = math.inf
@@ -103,6 +112,62 @@ THESIS_MPC: dict[str, dict[str, Any]] = {
     },
 }
 """Tables 6.4 and 6.7 as data: horizons (steps), bounds (SI, ±inf: unbounded), weights."""
+
+
+_PS = np.array([[1.0 / math.factorial(4 * b + j) for j in range(1, 4)] for b in range(3)])
+"""Paterson–Stockmeyer coefficients: block b of the Taylor series holds X^(4b+1 … 4b+3)."""
+_PS_DIAG = np.array([1.0 / math.factorial(4 * b) for b in range(3)])
+_C12 = 1.0 / math.factorial(12)
+
+
+def expm_batch(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential of one (d, d) or a stack (N, d, d) of small matrices.
+
+    Scaling and squaring with the degree-12 Taylor polynomial, evaluated by
+    Paterson–Stockmeyer, on ‖M/2^s‖₁ ≤ 1/2 where its truncation error is below 2e-14
+    relative — as accurate as ``scipy.linalg.expm`` on our ZOH blocks. It uses matrix
+    products only, no LAPACK call (whose thread pool can cost milliseconds per call on a
+    busy two-core machine), and treats a stack at once (the LTV horizon).
+    """
+    norm = float(np.abs(M).sum(axis=-2).max()) if M.size else 0.0
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    lead, dim = M.shape[:-2], M.shape[-1]
+    powers = np.empty(lead + (3, dim, dim))  # X, X², X³
+    X = np.multiply(M, 0.5**s, out=powers[..., 0, :, :])
+    X2 = np.matmul(X, X, out=powers[..., 1, :, :])
+    np.matmul(X2, X, out=powers[..., 2, :, :])
+    X4 = X2 @ X2
+    # All three blocks Σ_j c_{4b+j} X^j (j = 1 … 3) in one product over the power axis.
+    blocks = (_PS @ powers.reshape(lead + (3, dim * dim))).reshape(lead + (3, dim, dim))
+    diag = np.arange(dim)
+    blocks[..., :, diag, diag] += _PS_DIAG[:, None]
+    E = blocks[..., 2, :, :] + _C12 * X4
+    E = blocks[..., 1, :, :] + X4 @ E
+    E = blocks[..., 0, :, :] + X4 @ E
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
+def zoh_affine(A: np.ndarray, B: np.ndarray, d: np.ndarray, Ts: float
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ZOH of ẋ = A x + B u + d: (Ad, Bd, dd), for one model or a stack of them.
+
+    Parameters
+    ----------
+    A : (n, n) or (N, n, n), B : (n, k) or (N, n, k), d : (n,) or (N, n)
+    Ts : float
+        Sample time, s.
+
+    Same block exponential as :func:`models.zoh` (spec §8 item 3), via :func:`expm_batch`.
+    """
+    n, k = B.shape[-2:]
+    block = np.zeros(A.shape[:-2] + (n + k + 1, n + k + 1))
+    block[..., :n, :n] = A
+    block[..., :n, n:n + k] = B
+    block[..., :n, n + k] = d
+    phi = expm_batch(block * Ts)
+    return phi[..., :n, :n], phi[..., :n, n:n + k], phi[..., :n, n + k]
 
 
 @dataclass(frozen=True)
@@ -160,7 +225,11 @@ class MPC:
         "outputs"/"all": every bounded state (the toolbox default, spec §9.3).
         Input bounds are always hard (physical).
     slack_weight : float
-        ρ_ε; the penalty is ρ_ε·max(weight)·(ε² + ε), ε in scaled units (spec §9.3).
+        The slack ε of a state's bounds (scaled units: ε = 1 relaxes them by S_x; one per
+        bounded state, shared over the horizon) costs ρ (ε² + ε) with
+        ρ = slack_weight · w_max², w_max the largest weight. The linear part makes the
+        penalty exact. Default 10, not the toolbox's 1e5 (see the code comment: OSQP
+        stalls on penalties that large whenever a soft bound is active).
     terminal : bool
         Add (x(Np) − r)ᵀ P (x(Np) − r) with P from the DARE (4.37) of the hover model.
     scale : (D_x (n,), D_u (k,)) or None
@@ -185,7 +254,7 @@ class MPC:
                  x_ref: Sequence[float] | Mapping[str, float],
                  u_target: Sequence[float] | None = None,
                  du_min: Sequence[float] | None = None, du_max: Sequence[float] | None = None,
-                 soft: str | Iterable[str] = "outputs", slack_weight: float = 1e5,
+                 soft: str | Iterable[str] = "outputs", slack_weight: float = 10.0,
                  terminal: bool = False,
                  scale: tuple[Sequence[float], Sequence[float]] | None = None,
                  mode: str = "mpc", Ts: float = TS, u_e: Sequence[float] | None = None,
@@ -241,7 +310,12 @@ class MPC:
         self.Ru = (w_u / S_u) ** 2
         self.Rdu = (w_du / S_u) ** 2
         self.weights = {"output": w_y, "input": w_u, "input_rate": w_du}
-        rho = float(slack_weight) * max(self.Qy.max(), self.Ru.max(), self.Rdu.max())
+        # Slack penalty ρ (ε² + ε), ε in scaled units, ρ = slack_weight × the largest cost
+        # weight. The L1 part makes it exact (no violation while the bound can be met and
+        # its multiplier is below ρ). Not the toolbox's 1e5 (spec §9.3): an active soft
+        # bound's multipliers grow to ≈ 2ρε + ρ, and ADMM needs thousands of iterations to
+        # build duals that large (7390 against 335 iterations measured at 1e5 vs 10).
+        rho = float(slack_weight) * max(w_y.max(), w_u.max(), w_du.max()) ** 2
         self.slack_weight = float(slack_weight)
 
         self.u_min = _vector(u_min, inputs, "mpc.u_min", allow_inf=True)
@@ -268,15 +342,15 @@ class MPC:
 
         # Hover model of the design vehicle, placed at the plant trim (see module doc).
         A_h, B_h = self.design.linearize(self.x_e, u_e_design)
-        hover = zoh(A_h, B_h, self.sample_time)
-        self._hover = (hover.Ad, hover.Bd, self.x_e - hover.Ad @ self.x_e - hover.Bd @ self.u_e)
+        Ad_h, Bd_h, _ = zoh_affine(A_h, B_h, np.zeros(n), self.sample_time)
+        self._hover = (Ad_h, Bd_h, self.x_e - Ad_h @ self.x_e - Bd_h @ self.u_e)
         if mode == "mpc":
-            Ad_mask, Bd_mask = hover.Ad != 0.0, hover.Bd != 0.0
+            Ad_mask, Bd_mask = Ad_h != 0.0, Bd_h != 0.0
         else:
             Ad_mask, Bd_mask = self._structural_masks()
         P_N = None
         if self.terminal:
-            P_N = solve_discrete_are(hover.Ad, hover.Bd, np.diag(self.Qy), np.diag(self.Ru))
+            P_N = solve_discrete_are(Ad_h, Bd_h, np.diag(self.Qy), np.diag(self.Ru))
         try:  # the last-resort fallback: continuous LQR with the MPC's weights (spec §12.1)
             self._K = lqr_gain(A_h, B_h, np.diag(self.Qy), np.diag(self.Ru))
         except ConfigError:
@@ -284,8 +358,9 @@ class MPC:
 
         self.layout = Layout(n, k, self.Np, self.Nc, bounded, rate_inputs)
         self.qp = HorizonQP(self.layout, Qy=self.Qy, Ru=self.Ru, Rdu=self.Rdu, P_N=P_N,
-                            slack_scale=S_x[list(bounded)], slack_weight=rho,
-                            Ad_mask=Ad_mask, Bd_mask=Bd_mask)
+                            slack_scale=S_x[list(bounded)], slack_quadratic=rho,
+                            slack_linear=rho, Ad_mask=Ad_mask, Bd_mask=Bd_mask,
+                            Ad=Ad_h, Bd=Bd_h)
         qp = self.qp
         qp.set_input_bounds(self.u_min, self.u_max)
         qp.set_rate_bounds(self.du_min[list(rate_inputs)], self.du_max[list(rate_inputs)])
@@ -298,11 +373,9 @@ class MPC:
         qp.set_initial_state(self.x_e)
         qp.set_previous_input(self.u_e)
 
-        settings = dict(OSQP_SETTINGS, time_limit=0.4 * self.sample_time)
+        settings = dict(OSQP_SETTINGS, time_limit=4.0 * self.sample_time)
         settings.update(solver_settings or {})
         self.solver_settings = settings
-        self._solver = osqp.OSQP()
-        self._solver.setup(qp.P, qp.q, qp.A, qp.l, qp.u, **settings)
         self.reset()
 
     # -- configuration helpers -----------------------------------------------------------
@@ -429,10 +502,13 @@ class MPC:
         self._softened = 0
         self._inaccurate = 0
         self._violation = np.zeros(len(self.bounded))
-        if self.mode != "mpc":  # start from the hover model, as a freshly built controller
-            self.qp.set_dynamics(*self._hover)
-            self._solver.update(Ax=self.qp.A.data)
-        self._solver.warm_start(x=np.zeros(self.layout.n_var), y=np.zeros(self.layout.n_con))
+        # A fresh OSQP (a few ms): its adapted ρ and iterates would make a rerun differ.
+        qp = self.qp
+        qp.set_dynamics(*self._hover)
+        qp.set_initial_state(self.x_e)
+        qp.set_previous_input(self.u_e)
+        self._solver = osqp.OSQP()
+        self._solver.setup(qp.P, qp.q, qp.A, qp.l, qp.u, **self.solver_settings)
 
     # -- prediction models -----------------------------------------------------------------
     def affine_zoh(self, x: np.ndarray, u: np.ndarray
@@ -442,8 +518,7 @@ class MPC:
         A, B, d = self.design.affine(x, u + self._trim_offset if self._offset else u)
         if self._offset:
             d = d + B @ self._trim_offset
-        m = zoh(A, B, self.sample_time, d)
-        return m.Ad, m.Bd, m.dd
+        return zoh_affine(A, B, d, self.sample_time)
 
     def _ltv_models(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-stage models along the previous plan (first step: all at (x, u(k−1)))."""
@@ -457,17 +532,16 @@ class MPC:
             xs[0] = x
             full = U[np.minimum(np.arange(1, Np + 1), self.Nc - 1)]  # û(k+i) = U_prev[i+1]
             us = full
-        block = np.zeros((Np, n + k + 1, n + k + 1))
-        off = self._trim_offset
-        for i in range(Np):
-            A, B, d = self.design.affine(xs[i], us[i] + off if self._offset else us[i])
-            if self._offset:
-                d = d + B @ off
-            block[i, :n, :n] = A
-            block[i, :n, n:n + k] = B
-            block[i, :n, n + k] = d
-        phi = expm(block * self.sample_time)  # batched over stages
-        return phi[:, :n, :n], phi[:, :n, n:n + k], phi[:, :n, n + k]
+        A = np.empty((Np, n, n))
+        B = np.empty((Np, n, k))
+        d = np.empty((Np, n))
+        if self._offset:
+            us = us + self._trim_offset
+        for i in range(Np):  # the generated Jacobians are scalar code: one call per stage
+            A[i], B[i], d[i] = self.design.affine(xs[i], us[i])
+        if self._offset:
+            d += B @ self._trim_offset
+        return zoh_affine(A, B, d, self.sample_time)  # batched over the stages
 
     # -- the controller protocol -----------------------------------------------------------
     def step(self, t: float, x: np.ndarray) -> np.ndarray:
@@ -477,43 +551,47 @@ class MPC:
         qp = self.qp
         matrix = self.mode != "mpc"
         if self.mode == "ampc":
-            qp.set_dynamics(*self.affine_zoh(x, self._u_prev))
+            model = self.affine_zoh(x, self._u_prev)
         elif self.mode == "ampc_ltv":
-            qp.set_dynamics(*self._ltv_models(x))
+            model = self._ltv_models(x)
+        t1 = time.perf_counter()
+        if matrix:
+            qp.set_dynamics(*model)
         qp.set_initial_state(x)
         qp.set_previous_input(self._u_prev)
-        t1 = time.perf_counter()
         solver = self._solver
         if matrix:
             solver.update(q=qp.q, l=qp.l, u=qp.u, Ax=qp.A.data)
         else:
             solver.update(q=qp.q, l=qp.l, u=qp.u)
-        warm = None
         if self._z is not None:
             warm = qp.shift(self._z, self._y)
-            solver.warm_start(x=warm[0], y=warm[1])
+        else:
+            warm = qp.initial_guess(x, self._u_prev)
+        solver.warm_start(x=warm[0], y=warm[1])
         t2 = time.perf_counter()
         res = solver.solve(raise_error=False)
         status, iters = res.info.status, res.info.iter
-        ok = self._usable(status, res.x)
-        if not ok:
-            self._count_failure(status if np.all(np.isfinite(res.x)) else "non-finite solution")
-            if self.soften_on_infeasible and not self._soft.all():
-                # Spec §14.4: a disturbed start outside the hard box; relax and count it.
-                qp.set_slack_caps(np.full(len(self.bounded), np.inf))
-                solver.update(u=qp.u)
-                if warm is not None:
-                    solver.warm_start(x=warm[0], y=warm[1])
-                res = solver.solve(raise_error=False)
-                status, iters = res.info.status, iters + res.info.iter
-                ok = self._usable(status, res.x)
-                self._apply_caps()
-                if ok:
-                    self._softened += 1
+        ok = _usable(status, res.x)
+        reason = status if np.all(np.isfinite(res.x)) else "non-finite solution"
+        if not ok and self.soften_on_infeasible and self._hard_bounds():
+            # Spec §14.4: e.g. a disturbed start outside the hard box. Solve again with the
+            # hard state bounds softened (same exact penalty) and count it.
+            qp.set_slack_caps(np.full(len(self.bounded), np.inf))
+            solver.update(u=qp.u)
+            solver.warm_start(x=warm[0], y=warm[1])
+            res = solver.solve(raise_error=False)
+            status, iters = res.info.status, iters + res.info.iter
+            ok = _usable(status, res.x)
+            self._apply_caps()  # the next step's update(l, u) restores them in OSQP
+            self._softened += ok
         t3 = time.perf_counter()
         if ok:
+            self._inaccurate += status == "solved inaccurate"
             u = self._accept(res, status)
         else:
+            self._failures += 1
+            self._reasons[reason] = self._reasons.get(reason, 0) + 1
             u = self._fallback(x)
         u = self._clip(u)
         self._u_prev = u
@@ -525,24 +603,19 @@ class MPC:
         self._iters.append(iters)
         return u.copy()
 
-    def _usable(self, status: str, z: np.ndarray) -> bool:
-        if status == "solved inaccurate":
-            self._inaccurate += 1
-            return bool(np.all(np.isfinite(z)))
-        return status == "solved" and bool(np.all(np.isfinite(z)))
-
-    def _count_failure(self, reason: str) -> None:
-        self._failures += 1
-        self._reasons[reason] = self._reasons.get(reason, 0) + 1
+    def _hard_bounds(self) -> bool:
+        """Whether any bounded state is hard with a finite bound (softening can help)."""
+        qp = self.qp
+        finite = np.isfinite(qp.state_lo) | np.isfinite(qp.state_hi)
+        return bool(np.any(~self._soft & finite))
 
     def _accept(self, res, status: str) -> np.ndarray:
         qp = self.qp
         self._z, self._y = res.x.copy(), res.y.copy()  # OSQP reuses its buffers
         self._age = 0
         X, U, eps = qp.unpack(self._z)
-        slack = np.maximum(eps, 0.0) * qp.slack_scale
-        self._violation = np.maximum(self._violation, np.where(self._soft | (slack > 0),
-                                                               slack, 0.0))
+        slack = np.maximum(eps, 0.0)
+        self._violation = np.maximum(self._violation, slack)
         self.last_plan = Plan(X, U, slack, status)
         return U[0].copy()
 
@@ -569,7 +642,8 @@ class MPC:
 
         Keys: ``mode``, ``steps``, ``solve_ms_median``, ``solve_ms_p99``, ``solve_ms_max``,
         ``step_ms_median``, ``step_ms_p99``, ``step_ms_max``, ``model_ms_median``
-        (re-linearize + discretize), ``update_ms_median`` (QP data + warm start),
+        (re-linearize + discretize), ``update_ms_median`` (write the QP data in place, OSQP
+        update incl. refactorization, warm start),
         ``iterations_median``, ``iterations_max``, ``failures``, ``failure_reasons``
         (OSQP status -> count), ``fallbacks`` (``previous_plan`` / ``lqr`` / ``hold`` ->
         count), ``softened`` (hard bounds relaxed to stay feasible), ``inaccurate``
@@ -607,6 +681,11 @@ class MPC:
             "scale_x": self.scale[0].tolist(),
             "scale_u": self.scale[1].tolist(),
         }
+
+
+def _usable(status: str, z: np.ndarray) -> bool:
+    """OSQP reached its (possibly lower-accuracy) termination with a finite solution."""
+    return status in ("solved", "solved inaccurate") and bool(np.all(np.isfinite(z)))
 
 
 def thesis_mpc(model: Model, **overrides: Any) -> MPC:

@@ -1,14 +1,14 @@
 """The MPC horizon as one sparse QP, built once and updated in place (spec §12.1).
 
-Decision vector (OSQP's x), in this order::
+Decision vector, in this order (SI units; the scaled vector OSQP sees is below)::
 
     z = [x(1) … x(Np) | u(0) … u(Nc−1) | ε_1 … ε_b]
 
 States of all stages and the Nc free moves are variables; the dynamics are equality rows,
-so that a new prediction model changes only the values of the Ad/Bd entries, never the
-sparsity pattern. x(0) is the measurement and is eliminated into the first dynamics row's
-bounds. Move blocking: u(i) = u(Nc−1) for i ≥ Nc, so the Bd blocks of the later stages sit
-in the column of u(Nc−1).
+so a new prediction model changes only the values of the Ad/Bd entries, never the sparsity
+pattern. x(0) is the measurement and is eliminated into the first dynamics rows' bounds.
+Move blocking: u(i) = u(Nc−1) for i ≥ Nc, so the Bd blocks of the later stages sit in the
+columns of u(Nc−1).
 
 Constraint rows, in this order:
 
@@ -20,15 +20,22 @@ Constraint rows, in this order:
   x_s(i) − S_s ε_s ≤ hi_s;
 * slacks: 0 ≤ ε_s ≤ cap_s (cap ∞: soft bound, cap 0: hard bound).
 
-One slack per bounded state serves the whole horizon (the toolbox's equal-concern
-relaxation, per state); it is in units of the state's scale S_s, so ε_s S_s is the
-violation in SI. Its cost ρ (ε² + ε) is an exact penalty: the linear part keeps ε = 0
-whenever the bound can be met.
+One slack per bounded state serves the whole horizon (the toolbox's equal-concern relaxation
+1, per state) in units of the state's scale S_s, so S_s ε_s is the violation in SI. Its cost
+ρ₂ ε² + ρ₁ ε is an exact penalty: the linear part keeps ε = 0 whenever the bound can be met
+and ρ₁ exceeds the bound's multiplier; beyond that ρ₂ keeps the violation tiny.
 
 Cost (OSQP minimizes ½ zᵀPz + qᵀz, so P holds twice the weights)::
 
     Σ_{i=1..Np} ‖x(i) − r‖²_Qy + (x(Np) − r)ᵀ P_N (x(Np) − r)
-    + Σ_{i=0..Np−1} ‖u(i) − u_t‖²_Ru + Σ_{j=0..Nc−1} ‖u(j) − u(j−1)‖²_Rdu + ρ Σ (ε_s² + ε_s)
+    + Σ_{i=0..Np−1} ‖u(i) − u_t‖²_Ru + Σ_{j=0..Nc−1} ‖u(j) − u(j−1)‖²_Rdu + Σ (ρ₂ ε_s² + ρ₁ ε_s)
+
+Equilibration. OSQP's own Ruiz scaling is recomputed from scratch on every matrix update
+(10 passes: more than half the cost of ``update(Ax=...)``), and without it ADMM needs
+ten times the iterations on this problem (weights span eight decades). So the QP is
+equilibrated here, once, on the hover model — the same modified Ruiz iteration OSQP runs —
+and the fixed factors are folded into every value written later: OSQP runs with
+``scaling=0``. The scaled QP is z̃ = D⁻¹ z, rows E·A·D, cost c·D P D, c·D q.
 """
 
 from __future__ import annotations
@@ -37,6 +44,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+
+RUIZ_PASSES = 15
+_SCALE_MIN, _SCALE_MAX = 1e-4, 1e4
 
 
 @dataclass(frozen=True)
@@ -130,6 +140,8 @@ class Layout:
 class HorizonQP:
     """Matrices and vectors of the horizon QP, with index maps for in-place updates.
 
+    Every ``set_*`` method takes SI values and writes the equilibrated numbers in place.
+
     Parameters
     ----------
     layout : Layout
@@ -141,11 +153,13 @@ class HorizonQP:
         Terminal weight (DARE), or None for none.
     slack_scale : (b,) array
         S_s of each bounded state: ε_s = 1 relaxes its bounds by S_s (SI).
-    slack_weight : float
-        ρ of the exact penalty ρ (ε² + ε).
+    slack_quadratic, slack_linear : float
+        ρ₂ and ρ₁ of the slack penalty ρ₂ ε² + ρ₁ ε.
     Ad_mask : (n, n) bool array, Bd_mask : (n, k) bool array
-        Entries of Ad and Bd that can be nonzero: the A-matrix pattern. Entries outside
-        the masks must stay zero in every model passed to :meth:`set_dynamics`.
+        Entries of Ad and Bd that can be nonzero: the constraint matrix's pattern. Entries
+        outside the masks must stay zero in every model passed to :meth:`set_dynamics`.
+    Ad, Bd : arrays (n, n), (n, k)
+        The model the equilibration is computed on (the hover model).
 
     Attributes
     ----------
@@ -153,38 +167,60 @@ class HorizonQP:
     q : (n_var,) array
     A : scipy.sparse.csc_matrix (n_con, n_var)
     l, u : (n_con,) arrays
+        The equilibrated QP, exactly as handed to OSQP.
+    D : (n_var,) array, E : (n_con,) array, c : float
+        Its equilibration: z = D z̃, rows scaled by E, cost by c.
     """
 
     def __init__(self, layout: Layout, *, Qy: np.ndarray, Ru: np.ndarray, Rdu: np.ndarray,
-                 P_N: np.ndarray | None, slack_scale: np.ndarray, slack_weight: float,
-                 Ad_mask: np.ndarray, Bd_mask: np.ndarray) -> None:
+                 P_N: np.ndarray | None, slack_scale: np.ndarray,
+                 slack_quadratic: float, slack_linear: float,
+                 Ad_mask: np.ndarray, Bd_mask: np.ndarray,
+                 Ad: np.ndarray, Bd: np.ndarray) -> None:
         self.layout = L = layout
         self.Qy, self.Ru, self.Rdu = (np.asarray(v, float) for v in (Qy, Ru, Rdu))
         self.P_N = None if P_N is None else np.asarray(P_N, float)
         self.slack_scale = np.asarray(slack_scale, float)
-        self.slack_weight = float(slack_weight)
+        self.slack_quadratic = float(slack_quadratic)
+        self.slack_linear = float(slack_linear)
         self.Ad_mask = np.asarray(Ad_mask, bool)
         self.Bd_mask = np.asarray(Bd_mask, bool)
-        self.P = self._build_P()
-        self.A, self._pos_Ad, self._pos_Bd = self._build_A_pattern()
+        P_si = self._build_P()
+        A_si, pos_Ad, pos_Bd, rows, cols = self._build_A_pattern()
+        A_si.data[pos_Ad] = -np.broadcast_to(Ad[self.Ad_mask], pos_Ad.shape)
+        A_si.data[pos_Bd] = -np.broadcast_to(Bd[self.Bd_mask], pos_Bd.shape)
+        self.D, self.E, self.c = ruiz(P_si, A_si)
+        self.P = sp.csc_matrix(sp.diags(self.c * self.D) @ P_si @ sp.diags(self.D))
+        self.P.sort_indices()
+        self.A = A_si.copy()
+        self.A.data *= self.E[rows] * self.D[cols]
+        # Factor from an SI value to its equilibrated slot, per Ad/Bd slot.
+        self._pos_Ad, self._pos_Bd = pos_Ad, pos_Bd
+        self._fac_Ad = -(self.E[rows] * self.D[cols])[pos_Ad]
+        self._fac_Bd = -(self.E[rows] * self.D[cols])[pos_Bd]
+        self._qscale = self.c * self.D
+        self._yscale = self.E / self.c  # y (SI) = E ỹ / c
         self.q = np.zeros(L.n_var)
         self.l = np.zeros(L.n_con)
         self.u = np.zeros(L.n_con)
-        # Bounds and targets, in SI; set_* methods keep l, u, q consistent with them.
+        # Targets and the model's fixed parts (SI); the set_* methods keep q, l, u in step.
         self.x_ref = np.zeros(L.n)
         self.u_target = np.zeros(L.k)
         self.u_prev = np.zeros(L.k)
         self.dd = np.zeros((L.Np, L.n))
-        self.Ad0 = np.eye(L.n)
+        self.Ad0 = np.asarray(Ad, float)
         self.x0 = np.zeros(L.n)
         self._q_u0_base = np.zeros(L.k)
         self._du_lo, self._du_hi = np.full(L.nr, -np.inf), np.full(L.nr, np.inf)
-        self.q[L.ie:] = self.slack_weight
+        self.q[L.ie:] = self.slack_linear * self._qscale[L.ie:]
         self.set_state_bounds(np.full(L.nb, -np.inf), np.full(L.nb, np.inf))
         self.set_slack_caps(np.full(L.nb, np.inf))
         self.set_input_bounds(np.full(L.k, -np.inf), np.full(L.k, np.inf))
         self.set_rate_bounds(np.full(L.nr, -np.inf), np.full(L.nr, np.inf))
         self._shift_z, self._shift_y = self._shift_maps()
+        self._dyn = slice(L.r_dyn, L.r_dyn + L.Np * L.n)
+        self._first = slice(L.r_dyn, L.r_dyn + L.n)
+        self._E_dyn = self.E[self._dyn].reshape(L.Np, L.n)
 
     # -- construction ------------------------------------------------------------------
     def _build_P(self) -> sp.csc_matrix:
@@ -193,8 +229,9 @@ class HorizonQP:
         rows, cols, vals = [], [], []
 
         def add(r, c, v):
-            rows.append(np.atleast_1d(r)), cols.append(np.atleast_1d(c))
-            vals.append(np.broadcast_to(np.asarray(v, float), np.atleast_1d(r).shape))
+            r = np.atleast_1d(r)
+            rows.append(r), cols.append(np.atleast_1d(c))
+            vals.append(np.broadcast_to(np.asarray(v, float), r.shape))
 
         for i in range(L.Np - (0 if self.P_N is None else 1)):
             idx = L.ix + i * n + np.arange(n)
@@ -212,14 +249,16 @@ class HorizonQP:
             if j + 1 < L.Nc:
                 add(idx, idx + k, -2.0 * self.Rdu)
         e = L.ie + np.arange(L.nb)
-        add(e, e, 2.0 * self.slack_weight)
+        add(e, e, 2.0 * self.slack_quadratic)
         P = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(L.n_var, L.n_var)).tocsc()
         P.sort_indices()
         return sp.csc_matrix(P)
 
     def _build_A_pattern(self):
-        """A with the identity, input, slack entries set and Ad/Bd slots (zero for now)."""
+        """A (SI) with the identity, input and slack entries set and zero Ad/Bd slots;
+        the CSC positions of the Ad slots (Np−1, nnz Ad) and Bd slots (Np, nnz Bd); the
+        row and column of every CSC entry."""
         L = self.layout
         n, k = L.n, L.k
         rows, cols, vals = [], [], []
@@ -236,8 +275,8 @@ class HorizonQP:
 
         ar, ac = np.nonzero(self.Ad_mask)
         br, bc = np.nonzero(self.Bd_mask)
-        ad_ids = np.zeros((max(L.Np - 1, 0), ar.size), int)
-        bd_ids = np.zeros((L.Np, br.size), int)
+        ad_ids = np.zeros((max(L.Np - 1, 0), ar.size), np.int64)
+        bd_ids = np.zeros((L.Np, br.size), np.int64)
         for i in range(L.Np):
             r0 = L.r_dyn + i * n
             add(r0 + np.arange(n), L.ix + i * n + np.arange(n), 1.0)
@@ -246,13 +285,13 @@ class HorizonQP:
             bd_ids[i] = add(r0 + br, L.iu + L.stage_input(i) * k + bc, 0.0)
         for j in range(L.Nc):
             add(L.r_u + j * k + np.arange(k), L.iu + j * k + np.arange(k), 1.0)
-        ri = np.asarray(L.rate_inputs, int)
+        ri = np.asarray(L.rate_inputs, np.int64)
         for j in range(L.Nc):
             r = L.r_du + j * L.nr + np.arange(L.nr)
             add(r, L.iu + j * k + ri, 1.0)
             if j >= 1:
                 add(r, L.iu + (j - 1) * k + ri, -1.0)
-        bs = np.asarray(L.bounded, int)
+        bs = np.asarray(L.bounded, np.int64)
         e = L.ie + np.arange(L.nb)
         for i in range(L.Np):
             for r_base, sign in ((L.r_lo, 1.0), (L.r_hi, -1.0)):
@@ -264,7 +303,7 @@ class HorizonQP:
         rows, cols = np.concatenate(rows), np.concatenate(cols)
         vals = np.concatenate(vals)
         # Convert with markers so that we learn where every COO entry lands in CSC order
-        # (and that no two entries collide, which would be summed).
+        # (and that no two entries collide: duplicates would be summed).
         marker = np.arange(1, count + 1, dtype=float)
         A = sp.coo_matrix((marker, (rows, cols)), shape=(L.n_con, L.n_var)).tocsc()
         A.sort_indices()
@@ -274,7 +313,7 @@ class HorizonQP:
         pos = np.empty(count, np.int64)
         pos[order] = np.arange(count)  # COO id -> CSC position
         A.data = vals[order].copy()
-        return sp.csc_matrix(A), pos[ad_ids], pos[bd_ids]
+        return sp.csc_matrix(A), pos[ad_ids], pos[bd_ids], rows[order], cols[order]
 
     def _shift_maps(self) -> tuple[np.ndarray, np.ndarray]:
         """Gather indices that move a solution (z, y) one stage forward (warm start)."""
@@ -294,7 +333,7 @@ class HorizonQP:
 
     # -- updates (cheap, in place) -----------------------------------------------------
     def set_dynamics(self, Ad: np.ndarray, Bd: np.ndarray, dd: np.ndarray) -> None:
-        """Write the prediction model into A's data and the dynamics rows' bounds.
+        """Write the prediction model (SI) into A's data and the dynamics rows' bounds.
 
         Parameters
         ----------
@@ -304,59 +343,56 @@ class HorizonQP:
             One affine model for all stages, or one per stage i = 0 … Np−1
             (x(i+1) = Ad_i x(i) + Bd_i u(i) + dd_i).
         """
-        L = self.layout
         data = self.A.data
         if Ad.ndim == 2:
-            data[self._pos_Ad] = -Ad[self.Ad_mask]
-            data[self._pos_Bd] = -Bd[self.Bd_mask]
+            data[self._pos_Ad] = Ad[self.Ad_mask] * self._fac_Ad
+            data[self._pos_Bd] = Bd[self.Bd_mask] * self._fac_Bd
             self.Ad0 = Ad
-            self.dd[:] = dd
         else:
-            data[self._pos_Ad] = -Ad[1:, self.Ad_mask]
-            data[self._pos_Bd] = -Bd[:, self.Bd_mask]
+            data[self._pos_Ad] = Ad[1:, self.Ad_mask] * self._fac_Ad
+            data[self._pos_Bd] = Bd[:, self.Bd_mask] * self._fac_Bd
             self.Ad0 = Ad[0]
-            self.dd[:] = dd
-        rows = slice(L.r_dyn, L.r_dyn + L.Np * L.n)
-        self.l[rows] = self.dd.ravel()
-        self.l[L.r_dyn:L.r_dyn + L.n] += self.Ad0 @ self.x0
-        self.u[rows] = self.l[rows]
+        self.dd[:] = dd
+        b = self.dd.copy()
+        b[0] += self.Ad0 @ self.x0
+        b *= self._E_dyn
+        self.l[self._dyn] = b.ravel()
+        self.u[self._dyn] = self.l[self._dyn]
 
     def set_initial_state(self, x0: np.ndarray) -> None:
         """x(0) (n,), SI: moves Ad_0 x(0) + dd_0 into the first dynamics rows."""
-        L = self.layout
         self.x0 = np.asarray(x0, float)
-        b = self.Ad0 @ self.x0 + self.dd[0]
-        self.l[L.r_dyn:L.r_dyn + L.n] = b
-        self.u[L.r_dyn:L.r_dyn + L.n] = b
+        b = (self.Ad0 @ self.x0 + self.dd[0]) * self._E_dyn[0]
+        self.l[self._first] = b
+        self.u[self._first] = b
 
     def set_previous_input(self, u_prev: np.ndarray) -> None:
-        """u(−1) (k,), the input applied last: enters the first Δu cost and Δu rows."""
+        """u(−1) (k,), SI, the input applied last: enters the first Δu cost and Δu rows."""
         L = self.layout
         self.u_prev = np.asarray(u_prev, float)
-        self.q[L.iu:L.iu + L.k] = self._q_u0_base - 2.0 * self.Rdu * self.u_prev
+        r0 = slice(L.iu, L.iu + L.k)
+        self.q[r0] = (self._q_u0_base - 2.0 * self.Rdu * self.u_prev) * self._qscale[r0]
         if L.nr:
-            ri = list(L.rate_inputs)
+            up = self.u_prev[list(L.rate_inputs)]
             r = slice(L.r_du, L.r_du + L.nr)
-            self.l[r] = self.u_prev[ri] + self._du_lo
-            self.u[r] = self.u_prev[ri] + self._du_hi
+            self.l[r] = (up + self._du_lo) * self.E[r]
+            self.u[r] = (up + self._du_hi) * self.E[r]
 
     def set_reference(self, x_ref: np.ndarray) -> None:
         """State set point r (n,), SI."""
         L = self.layout
         self.x_ref = np.asarray(x_ref, float)
-        g = -2.0 * self.Qy * self.x_ref
-        self.q[L.ix:L.iu] = np.tile(g, L.Np)
+        g = np.tile(-2.0 * self.Qy * self.x_ref, L.Np)
         if self.P_N is not None:
-            last = slice(L.ix + (L.Np - 1) * L.n, L.iu)
-            self.q[last] -= 2.0 * self.P_N @ self.x_ref
+            g[(L.Np - 1) * L.n:] -= 2.0 * self.P_N @ self.x_ref
+        self.q[L.ix:L.iu] = g * self._qscale[L.ix:L.iu]
 
     def set_input_target(self, u_target: np.ndarray) -> None:
         """u_t (k,), SI: the input the input weight pulls towards."""
         L = self.layout
         self.u_target = np.asarray(u_target, float)
-        mult = L.input_multiplicity()
-        g = -2.0 * mult[:, None] * self.Ru * self.u_target
-        self.q[L.iu:L.ie] = g.ravel()
+        g = -2.0 * L.input_multiplicity()[:, None] * self.Ru * self.u_target
+        self.q[L.iu:L.ie] = g.ravel() * self._qscale[L.iu:L.ie]
         self._q_u0_base = g[0].copy()
         self.set_previous_input(self.u_prev)
 
@@ -364,47 +400,105 @@ class HorizonQP:
         """u_min, u_max (k,), SI, hard."""
         L = self.layout
         r = slice(L.r_u, L.r_du)
-        self.l[r] = np.tile(lo, L.Nc)
-        self.u[r] = np.tile(hi, L.Nc)
+        self.l[r] = np.tile(np.asarray(lo, float), L.Nc) * self.E[r]
+        self.u[r] = np.tile(np.asarray(hi, float), L.Nc) * self.E[r]
 
     def set_rate_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """du_min, du_max (r,) per sample for the rate-limited inputs, SI, hard."""
         L = self.layout
         self._du_lo, self._du_hi = np.asarray(lo, float), np.asarray(hi, float)
         r = slice(L.r_du, L.r_lo)
-        self.l[r] = np.tile(self._du_lo, L.Nc)
-        self.u[r] = np.tile(self._du_hi, L.Nc)
+        self.l[r] = np.tile(self._du_lo, L.Nc) * self.E[r]
+        self.u[r] = np.tile(self._du_hi, L.Nc) * self.E[r]
         self.set_previous_input(self.u_prev)
 
     def set_state_bounds(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Bounds (b,) of the bounded states, SI, for stages 1 … Np."""
         L = self.layout
         self.state_lo, self.state_hi = np.asarray(lo, float), np.asarray(hi, float)
-        self.l[L.r_lo:L.r_hi] = np.tile(self.state_lo, L.Np)
+        self.l[L.r_lo:L.r_hi] = np.tile(self.state_lo, L.Np) * self.E[L.r_lo:L.r_hi]
         self.u[L.r_lo:L.r_hi] = np.inf
         self.l[L.r_hi:L.r_eps] = -np.inf
-        self.u[L.r_hi:L.r_eps] = np.tile(self.state_hi, L.Np)
+        self.u[L.r_hi:L.r_eps] = np.tile(self.state_hi, L.Np) * self.E[L.r_hi:L.r_eps]
 
     def set_slack_caps(self, caps: np.ndarray) -> None:
         """Upper bounds (b,) of the slacks: ∞ makes a state's bounds soft, 0 hard."""
         L = self.layout
         self.l[L.r_eps:] = 0.0
-        self.u[L.r_eps:] = caps
+        self.u[L.r_eps:] = np.asarray(caps, float) * self.E[L.r_eps:]
 
     # -- solutions ---------------------------------------------------------------------
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(X (Np, n), U (Nc, k), ε (b,)) from a decision vector (n_var,)."""
+        """(X (Np, n), U (Nc, k), violation (b,)), all SI, from an OSQP solution (n_var,)."""
         L = self.layout
-        return (z[L.ix:L.iu].reshape(L.Np, L.n), z[L.iu:L.ie].reshape(L.Nc, L.k),
-                z[L.ie:])
+        s = z * self.D
+        return (s[L.ix:L.iu].reshape(L.Np, L.n), s[L.iu:L.ie].reshape(L.Nc, L.k),
+                s[L.ie:] * self.slack_scale)
 
     def shift(self, z: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Primal (n_var,) and dual (n_con,) solutions moved one stage ahead."""
-        return z[self._shift_z], y[self._shift_y]
+        """An OSQP primal (n_var,) and dual (n_con,) solution moved one stage ahead.
+
+        The shift is done on the SI values: the equilibration differs from stage to stage.
+        """
+        D, Y = self.D, self._yscale
+        return (z * D)[self._shift_z] / D, (y * Y)[self._shift_y] / Y
+
+    def initial_guess(self, x0: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A cold start (z̃, ỹ): the state held at x0 (n,), the input at u (k,), SI; no
+        slack, zero duals. Far better than OSQP's zeros (position 0 is fine, but zero thrust
+        and a horizontal appendage are not)."""
+        L = self.layout
+        z = np.concatenate([np.tile(np.asarray(x0, float), L.Np),
+                            np.tile(np.asarray(u, float), L.Nc), np.zeros(L.nb)])
+        return z / self.D, np.zeros(L.n_con)
 
     def matrices(self) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray]:
-        """Copies of (P, q, A, l, u) as they stand."""
+        """Copies of (P, q, A, l, u) as they stand (equilibrated, as OSQP has them)."""
         return self.P.copy(), self.q.copy(), self.A.copy(), self.l.copy(), self.u.copy()
+
+
+def ruiz(P: sp.csc_matrix, A: sp.csc_matrix, passes: int = RUIZ_PASSES
+         ) -> tuple[np.ndarray, np.ndarray, float]:
+    """Modified Ruiz equilibration of the KKT matrix [[P, Aᵀ], [A, 0]] and a cost factor.
+
+    The iteration of OSQP's ``scale_data`` (each pass divides every column of the KKT
+    matrix by the square root of its ∞-norm, factors clipped to [1e-4, 1e4]), then the cost
+    normalized by the mean column ∞-norm of P.
+
+    Parameters
+    ----------
+    P : (n, n) upper triangle, A : (m, n)
+
+    Returns
+    -------
+    D : (n,) array, E : (m,) array, c : float
+        Scaled problem: c·D P D, E A D.
+    """
+    Pf = sp.csc_matrix(P + sp.triu(P, 1).T)
+    A = sp.csc_matrix(A)
+    n, m = Pf.shape[0], A.shape[0]
+    D, E = np.ones(n), np.ones(m)
+
+    def colmax(M: sp.spmatrix, axis: int, size: int) -> np.ndarray:
+        out = abs(M).max(axis=axis).toarray().ravel() if M.nnz else np.zeros(size)
+        return out
+
+    def limit(v: np.ndarray) -> np.ndarray:
+        v = np.where(v < _SCALE_MIN, 1.0, v)
+        return np.minimum(v, _SCALE_MAX)
+
+    for _ in range(passes):
+        col = np.maximum(colmax(Pf, 0, n), colmax(A, 0, n))
+        row = colmax(A, 1, m)
+        d = 1.0 / np.sqrt(limit(col))
+        e = 1.0 / np.sqrt(limit(row))
+        Pf = sp.diags(d) @ Pf @ sp.diags(d)
+        A = sp.diags(e) @ A @ sp.diags(d)
+        D *= d
+        E *= e
+    mean = float(colmax(Pf, 0, n).mean())
+    c = 1.0 / float(np.clip(mean if mean > 0 else 1.0, _SCALE_MIN, _SCALE_MAX))
+    return D, E, c
 
 
 def reachability(A_pattern: np.ndarray) -> np.ndarray:
