@@ -62,10 +62,17 @@ OSQP_SETTINGS: dict[str, Any] = {
   exact optimum (≈0.5 % of their range) at a third of the iterations of 1e-4;
 * ``scaling`` 0: :class:`controllers.qp.HorizonQP` equilibrates once itself;
 * ``check_termination`` 5: a warm-started solve typically needs 5–15 iterations;
-* ``max_iter`` 4000 (≈0.15 s) is the deterministic bound on a step; ``time_limit``,
-  added as 4·Ts, only guards against a stalled machine (it makes results timing-dependent
-  when it binds, so it should not).
+* ``max_iter`` 4000 (0.1–0.25 s here) is the deterministic bound on a step;
+  ``time_limit``, added as 10·Ts, only guards against a stalled machine (results would
+  depend on timing where it binds, so it should not).
 """
+
+COLD_START_SETTINGS: dict[str, Any] = {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 10000}
+"""Used for a solve without a previous plan (the first step, after an LQR fallback), with
+``time_limit`` 20·Ts: there is no warm start to lean on and the first move from a disturbed
+start matters most. At 1e-3 OSQP leaves weakly weighted directions far from the optimum
+(thrust 0.4 N instead of 18.7 N on the quadrotor with appendage from θ = 30°); 1e-5 costs
+about the same iterations as 1e-4 there (≈4000)."""
 
 _PI = math.pi
 _INF = math.inf
@@ -196,7 +203,10 @@ class MPC:
     """Receding-horizon controller on a linear (MPC) or re-linearized (A-MPC) model.
 
     Implements the sampled controller protocol of :mod:`controllers.simulate`
-    (``sample_time``, ``step(t, x)``, ``stats()``).
+    (``sample_time``, ``step(t, x)``, ``stats()``); ``reset()`` starts a new run. Run-time
+    changes, all cheap (vector writes, no refactorization): :meth:`set_reference`,
+    :meth:`set_state_bounds`, :meth:`set_input_target`. After a step, ``last_plan`` holds
+    the predicted trajectory of the last successful solve.
 
     Parameters
     ----------
@@ -263,8 +273,8 @@ class MPC:
         if mode not in MODES:
             raise ConfigError("mpc.mode", f"unknown mode {mode!r}; allowed: {', '.join(MODES)}")
         if not (isinstance(Np, (int, np.integer)) and isinstance(Nc, (int, np.integer))
-                and 1 <= Nc <= Np <= 1000):
-            raise ConfigError("mpc.Nc", f"need integers 1 ≤ Nc ≤ Np ≤ 1000, got Np={Np!r}, "
+                and 1 <= Nc <= Np <= 2000):
+            raise ConfigError("mpc.Nc", f"need integers 1 ≤ Nc ≤ Np ≤ 2000, got Np={Np!r}, "
                               f"Nc={Nc!r}")
         if not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
             raise ConfigError("sample_time", f"must be > 0 s, got {Ts!r}")
@@ -310,11 +320,12 @@ class MPC:
         self.Ru = (w_u / S_u) ** 2
         self.Rdu = (w_du / S_u) ** 2
         self.weights = {"output": w_y, "input": w_u, "input_rate": w_du}
-        # Slack penalty ρ (ε² + ε), ε in scaled units, ρ = slack_weight × the largest cost
-        # weight. The L1 part makes it exact (no violation while the bound can be met and
-        # its multiplier is below ρ). Not the toolbox's 1e5 (spec §9.3): an active soft
-        # bound's multipliers grow to ≈ 2ρε + ρ, and ADMM needs thousands of iterations to
-        # build duals that large (7390 against 335 iterations measured at 1e5 vs 10).
+        # Slack penalty ρ (ε² + ε), ε in scaled units, ρ = slack_weight × w_max² (the
+        # largest cost coefficient). The L1 part makes it exact (no violation while the
+        # bound can be met and its multiplier is below ρ). Not the toolbox's 1e5 (spec
+        # §9.3): an active soft bound's multipliers grow to ≈ 2ρε + ρ and ADMM needs
+        # thousands of iterations to build duals that large — measured on a disturbed start
+        # (θ̇1 = 8 rad/s against a 3° bound): 7390 iterations with ρ₂ = 1e6 vs 335 with 1e3.
         rho = float(slack_weight) * max(w_y.max(), w_u.max(), w_du.max()) ** 2
         self.slack_weight = float(slack_weight)
 
@@ -373,9 +384,17 @@ class MPC:
         qp.set_initial_state(self.x_e)
         qp.set_previous_input(self.u_e)
 
-        settings = dict(OSQP_SETTINGS, time_limit=4.0 * self.sample_time)
+        settings = dict(OSQP_SETTINGS, time_limit=10.0 * self.sample_time)
         settings.update(solver_settings or {})
         self.solver_settings = settings
+        cold = dict(COLD_START_SETTINGS, time_limit=20.0 * self.sample_time)
+        # never looser than what the caller asked for
+        for key in ("eps_abs", "eps_rel"):
+            cold[key] = min(cold[key], settings[key])
+        cold["max_iter"] = max(cold["max_iter"], settings["max_iter"])
+        cold["time_limit"] = max(cold["time_limit"], settings["time_limit"])
+        self._cold_settings = cold
+        self._warm_settings = {key: settings[key] for key in cold}
         self.reset()
 
     # -- configuration helpers -----------------------------------------------------------
@@ -564,10 +583,12 @@ class MPC:
             solver.update(q=qp.q, l=qp.l, u=qp.u, Ax=qp.A.data)
         else:
             solver.update(q=qp.q, l=qp.l, u=qp.u)
-        if self._z is not None:
-            warm = qp.shift(self._z, self._y)
-        else:
+        cold = self._z is None
+        if cold:
             warm = qp.initial_guess(x, self._u_prev)
+            solver.update_settings(**self._cold_settings)
+        else:
+            warm = qp.shift(self._z, self._y)
         solver.warm_start(x=warm[0], y=warm[1])
         t2 = time.perf_counter()
         res = solver.solve(raise_error=False)
@@ -585,6 +606,8 @@ class MPC:
             ok = _usable(status, res.x)
             self._apply_caps()  # the next step's update(l, u) restores them in OSQP
             self._softened += ok
+        if cold:
+            solver.update_settings(**self._warm_settings)
         t3 = time.perf_counter()
         if ok:
             self._inaccurate += status == "solved inaccurate"
@@ -714,7 +737,7 @@ def thesis_mpc(model: Model, **overrides: Any) -> MPC:
     rate = overrides.pop("tau_rate_max", None)
     kw.update(overrides)
     if rate is not None:
-        if not (isinstance(rate, (int, float)) and rate > 0):
+        if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and rate > 0):
             raise ConfigError("limits.tau_rate_max", f"must be > 0 N·m/s, got {rate!r}")
         Ts = float(kw.get("Ts", TS))
         du = np.full(model.n_inputs, np.inf)

@@ -78,45 +78,44 @@ def closed_loop(ctrl: MPC, plant: Plant, x0: np.ndarray, steps: int
 
 # -- cvxpy baselines -------------------------------------------------------------------------
 def _cvxpy_problem(ctrl: MPC, cp: Any, Ad, Bd, dd, b0, u_prev):
-    """The A-MPC QP of :mod:`controllers.qp` in cvxpy, in SI; Ad, Bd, dd, b0 = Ad x(k) + dd
-    (the first stage: a product of two Parameters would not be DPP) and u_prev are constants
-    or Parameters. Returns (problem, moves variable (Nc, k))."""
+    """The A-MPC QP of :mod:`controllers.qp` in cvxpy (vectorized over the horizon, SI).
+
+    Ad, Bd, dd, b0 = Ad x(k) + dd (the first stage: a product of two Parameters would not
+    be DPP) and u_prev are constants or Parameters. Returns (problem, moves (Nc, k))."""
     L, qp = ctrl.layout, ctrl.qp
     n, k, Np, Nc = L.n, L.k, L.Np, L.Nc
     X = cp.Variable((Np, n))
     U = cp.Variable((Nc, k))
-    b = list(L.bounded)
-    eps = cp.Variable(L.nb) if L.nb else None
-    r = qp.x_ref
-    cost = 0
-    cons = []
-    for i in range(Np):
-        u_i = U[min(i, Nc - 1)]
-        cons.append(X[i] == (b0 if i == 0 else Ad @ X[i - 1] + dd) + Bd @ u_i)
-        cost += cp.sum(cp.multiply(qp.Qy, cp.square(X[i] - r)))
-        cost += cp.sum(cp.multiply(qp.Ru, cp.square(u_i - qp.u_target)))
+    block = np.zeros((Np, Nc))  # u(i) = u(min(i, Nc − 1))
+    block[np.arange(Np), np.minimum(np.arange(Np), Nc - 1)] = 1.0
+    U_all = block @ U
+    first = cp.reshape(b0 + Bd @ U[0], (1, n), order="C")
+    drift = np.ones((Np - 1, 1)) @ cp.reshape(dd, (1, n), order="C")
+    rest = X[:-1] @ Ad.T + U_all[1:] @ Bd.T + drift
+    cons = [X == cp.vstack([first, rest]), U >= np.tile(ctrl.u_min, (Nc, 1)),
+            U <= np.tile(ctrl.u_max, (Nc, 1))]
+    cost = cp.sum(cp.multiply(np.tile(qp.Qy, (Np, 1)), cp.square(X - qp.x_ref)))
+    cost += cp.sum(cp.multiply(np.tile(qp.Ru, (Np, 1)), cp.square(U_all - qp.u_target)))
+    dU = cp.vstack([cp.reshape(U[0] - u_prev, (1, k), order="C"), U[1:] - U[:-1]])
+    cost += cp.sum(cp.multiply(np.tile(qp.Rdu, (Nc, 1)), cp.square(dU)))
     if qp.P_N is not None:
-        cost += cp.quad_form(X[Np - 1] - r, qp.P_N)
-    last = u_prev
+        cost += cp.quad_form(X[Np - 1] - qp.x_ref, qp.P_N)
     ri = list(L.rate_inputs)
-    for j in range(Nc):
-        cost += cp.sum(cp.multiply(qp.Rdu, cp.square(U[j] - last)))
-        cons += [U[j] >= ctrl.u_min, U[j] <= ctrl.u_max]
-        if ri:
-            du = U[j, ri] - (last[ri] if j else u_prev[ri])
-            cons += [du >= ctrl.du_min[ri], du <= ctrl.du_max[ri]]
-        last = U[j]
-    if eps is not None:
-        S = qp.slack_scale
+    if ri:
+        cons += [dU[:, ri] >= np.tile(ctrl.du_min[ri], (Nc, 1)),
+                 dU[:, ri] <= np.tile(ctrl.du_max[ri], (Nc, 1))]
+    if L.nb:
+        b = list(L.bounded)
+        eps = cp.Variable(L.nb)
+        relax = np.ones((Np, 1)) @ cp.reshape(cp.multiply(qp.slack_scale, eps), (1, L.nb),
+                                              order="C")
         lo, hi = qp.state_lo, qp.state_hi
-        fin_lo, fin_hi = np.nonzero(np.isfinite(lo))[0], np.nonzero(np.isfinite(hi))[0]
-        for i in range(Np):
-            if fin_lo.size:
-                cons.append(X[i, [b[j] for j in fin_lo]] + cp.multiply(S[fin_lo], eps[fin_lo])
-                            >= lo[fin_lo])
-            if fin_hi.size:
-                cons.append(X[i, [b[j] for j in fin_hi]] - cp.multiply(S[fin_hi], eps[fin_hi])
-                            <= hi[fin_hi])
+        for idx, side in ((np.nonzero(np.isfinite(lo))[0], 1.0),
+                          (np.nonzero(np.isfinite(hi))[0], -1.0)):
+            if idx.size:
+                xb = X[:, [b[j] for j in idx]]
+                bound = np.tile((lo if side > 0 else hi)[idx], (Np, 1))
+                cons.append(side * (xb + side * relax[:, idx.tolist()]) >= side * bound)
         cons.append(eps >= 0)
         hard = np.nonzero(~ctrl._soft)[0]
         if hard.size:
@@ -176,7 +175,8 @@ def cvxpy_dpp(ctrl: MPC, xs: np.ndarray, us: np.ndarray, steps: int
 
 # -- the benchmark ----------------------------------------------------------------------------
 def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
-              dpp_steps: int = 100, preset: str = "thesis") -> dict[str, float]:
+              dpp_steps: int = 100, preset: str = "thesis", ltv: bool = False
+              ) -> dict[str, float]:
     """Per-step times of MPC and A-MPC on ``model_name`` and the comparisons.
 
     Parameters
@@ -188,6 +188,8 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
         Closed-loop control steps for MPC and A-MPC (200 = 10 s).
     baseline_steps, dpp_steps : int
         Replayed steps for the cvxpy rebuild and DPP baselines (rebuilding is slow).
+    ltv : bool
+        Also time ``mode="ampc_ltv"`` (adds ``ampc_ltv_step_ms_median/p99.<model>``).
 
     Returns
     -------
@@ -205,7 +207,7 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
     out: dict[str, float] = {}
     with single_thread_blas():
         ctrl = None
-        for mode in ("mpc", "ampc"):
+        for mode in ("mpc", "ampc_ltv", "ampc") if ltv else ("mpc", "ampc"):
             ctrl = thesis_mpc(model, mode=mode, x_ref=ref)
             plant = Plant(model, "nonlinear", ctrl.u_min, ctrl.u_max)
             times, xs, us = closed_loop(ctrl, plant, x0, steps)
@@ -231,7 +233,7 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
 
 def main() -> None:
     for name in BENCH_MODELS:
-        for key, value in bench_mpc(name).items():
+        for key, value in bench_mpc(name, ltv=True).items():
             print(f"{key:48s} {value:10.3f}")
 
 

@@ -252,8 +252,10 @@ def test_input_and_rate_bounds_hold_in_closed_loop(p2):
 def test_soft_bounds_violated_only_when_unavoidable(p2):
     bound = math.radians(3)
     lo, hi = bounds_with(p2, theta1=(-bound, bound))
-    make = lambda: thesis_mpc(p2, mode="mpc", scale=brisk_scale(p2), y_min=lo, y_max=hi,  # noqa: E731
-                              x_ref={"x": 1.0})
+    def make() -> MPC:
+        return thesis_mpc(p2, mode="mpc", scale=brisk_scale(p2), y_min=lo, y_max=hi,
+                          x_ref={"x": 1.0})
+
     # Avoidable: from hover the step is flown within ±3° (the bound binds: unbounded, the
     # thesis weights tilt the body ≈ 5°).
     c = make()
@@ -281,17 +283,22 @@ def test_soft_bounds_violated_only_when_unavoidable(p2):
 
 # -- (4) A-MPC from a tilted start on the nonlinear plant ---------------------------------------
 def test_ampc_reaches_target_from_30_degrees(p2):
-    c = thesis_mpc(p2, mode="ampc", scale=spans(p2, {"x": 3.0, "z": 3.0}), x_ref={"x": 1.0})
+    # Thesis weights with 10 m position scale factors: with the 60 m spans the unit step
+    # creeps (x ≈ 0.9 after 40 s); with 2–5 m the thesis' reaction-free joint torque (E2)
+    # lets the single-model A-MPC park the appendage at a bound.
+    c = thesis_mpc(p2, mode="ampc", scale=spans(p2, {"x": 10.0, "z": 10.0}), x_ref={"x": 1.0})
     x0 = p2.hover()[0].copy()
     x0[2] = math.radians(30)
-    r = simulate(Plant(p2, "nonlinear", c.u_min, c.u_max), c, x0, 10.0)
+    r = simulate(Plant(p2, "nonlinear", c.u_min, c.u_max), c, x0, 40.0)
     assert r.status == "ok", r.reason
-    assert abs(r.x[-1, 0] - 1.0) < 0.05
-    assert abs(r.x[-1, 1]) < 0.05
-    assert abs(r.x[-1, 2]) < math.radians(2)
-    assert np.all(np.abs(r.x[-50:, 0] - 1.0) < 0.05)  # settled, not passing through
+    last = r.x[-500:]  # the last 5 s
+    assert np.abs(last[:, 0] - 1.0).max() < 0.03
+    assert np.abs(last[:, 1]).max() < 0.03
+    assert np.abs(last[:, 2]).max() < math.radians(1)
+    assert np.abs(last[:, 3] - math.pi / 2).max() < math.radians(5)
+    assert r.x[:, 0].max() > 1.2  # it did travel (and overshoot), not creep
     s = r.stats
-    assert s["steps"] == 200 and s["step_ms_median"] is not None
+    assert s["steps"] == 800 and s["step_ms_median"] is not None
     for key in ("solve_ms_median", "solve_ms_p99", "solve_ms_max", "step_ms_median",
                 "step_ms_p99", "iterations_median", "failures", "failure_reasons",
                 "soft_violation_max"):
@@ -315,7 +322,8 @@ def test_infeasible_hard_bounds_fall_back_and_are_counted(p2):
     c = thesis_mpc(p2, soft="none", soften_on_infeasible=False, y_min=lo, y_max=hi)
     u = c.step(0.0, x0)
     s = c.stats()
-    assert s["failures"] == 1 and s["fallbacks"]["lqr"] == 1 and sum(s["failure_reasons"].values()) == 1
+    assert s["failures"] == 1 and s["fallbacks"]["lqr"] == 1
+    assert sum(s["failure_reasons"].values()) == 1
     assert np.all(u >= c.u_min) and np.all(u <= c.u_max)
     expected = np.clip(c.u_e - c._K @ (x0 - c.x_ref), c.u_min, c.u_max)
     assert np.allclose(u, expected)
@@ -327,7 +335,7 @@ def test_infeasible_hard_bounds_fall_back_and_are_counted(p2):
     u = c.step(0.05, x0)
     s = c.stats()
     assert s["failures"] == 1 and s["fallbacks"]["previous_plan"] == 1
-    assert np.allclose(u, c._clip(planned)) or np.allclose(u, planned)
+    assert np.allclose(u, np.clip(planned, c.u_min, c.u_max))
     # Softening instead (spec §14.4): solved, counted, the relaxation reported.
     c = thesis_mpc(p2, soft="none", soften_on_infeasible=True, y_min=lo, y_max=hi)
     c.step(0.0, x0)
