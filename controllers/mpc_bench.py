@@ -20,7 +20,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -231,10 +231,26 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
     return out
 
 
-def main() -> None:
+def bench_all(*, quick: bool = False, log: Callable[[str], None] | None = None,
+              ltv: bool = False) -> dict[str, float]:
+    """:func:`bench_mpc` on :data:`BENCH_MODELS` (the ``mpc`` group of ``workbench bench``).
+
+    ``quick`` runs 60 closed-loop steps and fewer cvxpy replays; ``log`` gets one line per
+    figure.
+    """
+    kw = ({"steps": 60, "baseline_steps": 3, "dpp_steps": 20} if quick else {})
+    out: dict[str, float] = {}
     for name in BENCH_MODELS:
-        for key, value in bench_mpc(name, ltv=True).items():
-            print(f"{key:48s} {value:10.3f}")
+        figures = bench_mpc(name, ltv=ltv, **kw)
+        out.update(figures)
+        if log:
+            for key, value in figures.items():
+                log(f"{key:48s} {value:10.3f}")
+    return out
+
+
+def main() -> None:
+    bench_all(log=print, ltv=True)
 
 
 if __name__ == "__main__":
