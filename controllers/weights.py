@@ -10,8 +10,12 @@ import numpy as np
 from models import ConfigError, Model
 
 DEFAULT_SPANS = {
-    # Span of each variable's range (MATLAB MPC convention, spec §10 [R]).
-    "x": 60.0, "y": 60.0, "z": 60.0,
+    # Scale factors D of spec §10: the span of each variable's range (MATLAB MPC
+    # convention, spec [R]) — except positions. Their span (60 m for ±30 m) leaves the
+    # Table 6.4 MPC unable to finish a unit step in 15 s; 1 m is the largest reference
+    # change of every thesis MPC experiment (Skogestad's D_r), and settles the step in
+    # 3–7 s (measured in the report, experiment mpc_scaling).
+    "x": 1.0, "y": 1.0, "z": 1.0,
     "theta1": 2 * math.pi / 3, "phi": 2 * math.pi / 3, "theta": 2 * math.pi / 3,
     "psi": 2 * math.pi / 3, "theta2": 2 * math.pi / 3, "phi_a": 2 * math.pi / 3,
     "theta_a": 2 * math.pi / 3,

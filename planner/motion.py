@@ -83,6 +83,14 @@ class FlightSettings:
     noise: InputNoise | None = None
     noise_seed: int = 0
     violation_tolerance: float = 1e-6
+    reach: float = 2.0
+    """m: the set point given to the controller lies at most this far from the vehicle,
+    on the way to the overlap centroid (a reference governor): the tuned MPC handles
+    unit steps well, the many-metre jumps to a far centroid are not what it was tuned for."""
+    margin: float = 0.25
+    """m by which the node bounds given to the controller are shrunk (constraint
+    tightening): the prediction model is linear, the plant is not, and nodes end within
+    one expansion step (δ) of an obstacle. Violations are counted against the true node."""
 
 
 @dataclass
@@ -125,6 +133,14 @@ class Flight:
     @property
     def max_violation(self) -> float:
         return max((v.depth for v in self.violations), default=0.0)
+
+
+def _tightened(rect: Rect, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of rect shrunk by margin on every side (to its centre line if too thin)."""
+    c = rect.center
+    lo = np.minimum([rect.xmin + margin, rect.zmin + margin], c)
+    hi = np.maximum([rect.xmax - margin, rect.zmax - margin], c)
+    return lo, hi
 
 
 def _inside_depth(rect: Rect, q: Sequence[float]) -> float:
@@ -240,10 +256,15 @@ def fly(cover: Cover, plan: PathPlan, plant: PlantLike, controller: TrackingCont
         if why:
             status, reason = "no_path", why
             break
-        node = route.cover.nodes[route.current]
-        controller.set_reference({"x": float(route.reference[0]), "z": float(route.reference[1])})
-        controller.set_state_bounds({"x": node.xmin, "z": node.zmin},
-                                    {"x": node.xmax, "z": node.zmax}, hard=True)
+        lo, hi = _tightened(route.cover.nodes[route.current], settings.margin)
+        ref = route.reference
+        gap = ref - q
+        dist = float(np.hypot(*gap))
+        if dist > settings.reach:
+            ref = q + gap * (settings.reach / dist)
+        ref = np.clip(ref, lo, hi)
+        controller.set_reference({"x": float(ref[0]), "z": float(ref[1])})
+        controller.set_state_bounds({"x": lo[0], "z": lo[1]}, {"x": hi[0], "z": hi[1]}, hard=True)
         u = np.asarray(controller.step(k * Ts, x), float)
         if settings.noise is not None:
             u = u + settings.noise.sample(rng, input_names)

@@ -61,7 +61,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             print(f"{exp.id:<22}{exp.title}")
         return 0
     paths = reproduce(args.experiments or None, out_dir=Path(args.out),
-                      progress=lambda msg: print(msg, file=sys.stderr))
+                      progress=lambda msg: print(msg, file=sys.stderr), mc_runs=args.mc_runs)
     for path in paths:
         print(f"wrote {path}")
     return 0
@@ -92,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("experiments", nargs="*", help="experiment ids (default: all)")
     rp.add_argument("--list", action="store_true", help="list the experiments")
     rp.add_argument("--out", default="reports", metavar="DIR", help="report folder")
+    rp.add_argument("--mc-runs", type=int, metavar="N", dest="mc_runs",
+                    help="Monte Carlo runs per angle (default: the experiment's, 100)")
     rp.set_defaults(func=_cmd_reproduce)
 
     b = sub.add_parser("bench", help="measure speed; figures and ratios")

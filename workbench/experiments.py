@@ -56,8 +56,8 @@ def list_experiments(directory: Path = EXPERIMENT_DIR) -> list[Experiment]:
         for key in ("id", "title", "kind"):
             if key not in data:
                 raise ConfigError(f"{path.name}.{key}", "missing")
-        if data["kind"] not in ("matrices", "table", "figure"):
-            raise ConfigError(f"{path.name}.kind", "must be matrices, table or figure")
+        if data["kind"] not in ("matrices", "table", "figure", "planner"):
+            raise ConfigError(f"{path.name}.kind", "must be matrices, table, figure or planner")
         out.append(Experiment(data["id"], data["title"], data["kind"], data, path))
     return out
 

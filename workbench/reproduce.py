@@ -270,13 +270,84 @@ def _check(runner: Runner, by_key: dict, chk: dict, preset: str) -> str:
     return f"{fmt(left)} {op} {fmt(right)}: {'confirmed' if ok else 'not confirmed'}"
 
 
-def evaluate(exp: Experiment, runner: Runner | None = None) -> Section:
+def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, list, list]:
+    """Figs. 6.8–6.10: graph, path, nominal flight, Monte Carlo table per θ1(0)."""
+    from . import planning
+    from .planning_plots import flight_figure, map_figure, monte_carlo_figure
+
+    d = exp.data
+    cells: list[Cell] = []
+    checks: list[tuple[str, str, str]] = []
+    figures: list = []
+    preset = exp.presets[0]
+    for map_name in d["maps"]:
+        nominal = planning.fly(map_name, seed=d.get("seed", 0), preset=preset,
+                               time_limit=d.get("time_limit", 120.0))
+        f = nominal.flight
+        cover = nominal.cover
+        for label, value in (("nodes", len(cover.nodes)), ("coverage %", 100 * cover.coverage),
+                             ("path nodes", len(f.plan.node_indices)),
+                             ("nominal flight", f.status), ("time to goal s", f.time_to_goal),
+                             ("node-constraint violations", len(f.violations)),
+                             ("re-plans", f.replans)):
+            text = value if isinstance(value, str) else fmt(value)
+            cells.append(Cell(map_name, "nominal (no noise)", label, "—", text, "no thesis value"))
+        ok = f.status == "reached" and not f.violations
+        checks.append((f"{map_name}: the nominal run reaches the goal with no collision and "
+                       "no node-constraint violation", preset,
+                       f"{f.status}, {len(f.violations)} violations: "
+                       f"{'confirmed' if ok else 'not confirmed'}"))
+        figures.append(map_figure(cover.obstacle_map.to_dict(), nodes=cover.bounds.tolist(),
+                                  title=f"Fig. 6.8 — {map_name}: {len(cover.nodes)} nodes "
+                                        f"(seed {nominal.seed}, coverage {cover.coverage:.1%})"))
+        figures.append(flight_figure(nominal))
+    mc = d.get("monte_carlo")
+    if mc:
+        runs = mc_runs or mc["runs"]
+        if progress:
+            progress(f"  Monte Carlo: {runs} runs × {len(mc['angles'])} angles on {mc['map']}")
+        summary = planning.monte_carlo(
+            mc["map"], runs=runs, initial_angles_deg=mc["angles"], seed=d.get("seed", 0),
+            preset=preset, processes=mc.get("processes", 2), time_limit=mc.get("time_limit", 90.0),
+            progress=(lambda k, n: progress(f"  … {k}/{n}") if progress and k % 50 == 0 else None))
+        for row in summary["table"]:
+            key = f"θ1(0) = {row['theta1_deg']:g}°"
+            for label, field in (("success %", "success_rate"), ("collision %", "collision_rate"),
+                                 ("timeout %", "timeout_rate"), ("runs with violations %", "violation_rate"),
+                                 ("violations in first node %", "violations_in_first_node_share"),
+                                 ("deepest violation m", "violation_depth_max_m"),
+                                 ("mean time to goal s", "time_to_goal_mean_s")):
+                v = row[field]
+                v = None if v is None else (100 * v if label.endswith("%") else v)
+                cells.append(Cell(key, f"Monte Carlo ({row['runs']} runs)", label, "—", fmt(v),
+                                  "no thesis value"))
+        table = {r["theta1_deg"]: r for r in summary["table"]}
+        if 60.0 in table and 0.0 in table:
+            worse = table[60.0]["success_rate"] < table[0.0]["success_rate"]
+            checks.append(("failures (collisions) appear for large initial body angles such as 60°",
+                           preset, f"success {table[60.0]['success_rate']:.0%} at 60° against "
+                                   f"{table[0.0]['success_rate']:.0%} at 0°, collisions "
+                                   f"{table[60.0]['collision_rate']:.0%}: "
+                                   f"{'confirmed' if worse and table[60.0]['collision_rate'] > 0 else 'not confirmed'}"))
+        share = table.get(60.0, {}).get("violations_in_first_node_share")
+        if share is not None:
+            checks.append(("node-constraint violations happen mostly in the first node", preset,
+                           f"{share:.0%} of violations in the first node: "
+                           f"{'confirmed' if share > 0.5 else 'not confirmed'}"))
+        figures.append(monte_carlo_figure(summary))
+    return cells, checks, figures
+
+
+def evaluate(exp: Experiment, runner: Runner | None = None, *, mc_runs: int | None = None,
+             progress: Callable[[str], None] | None = None) -> Section:
     """Run one experiment and collect its cells, checks and figures."""
     runner = runner or Runner()
     start = time.perf_counter()
     checks: list = []
     figures: list = []
-    if exp.kind == "matrices":
+    if exp.kind == "planner":
+        cells, checks, figures = _run_planner(exp, mc_runs, progress)
+    elif exp.kind == "matrices":
         cells = _run_matrices(exp)
     elif exp.kind == "table":
         cells, checks = _run_table(exp, runner)
@@ -397,7 +468,8 @@ def _html(sections: Sequence[Section]) -> str:
 
 
 def reproduce(ids: Sequence[str] | None = None, *, out_dir: Path = Path("reports"),
-              progress: Callable[[str], None] | None = None) -> list[Path]:
+              progress: Callable[[str], None] | None = None,
+              mc_runs: int | None = None) -> list[Path]:
     """Run the named experiments (default: all) and write ``report.md`` and ``report.html``."""
     exps = [get_experiment(i) for i in ids] if ids else list_experiments()
     runner = Runner(progress=progress)
@@ -405,7 +477,7 @@ def reproduce(ids: Sequence[str] | None = None, *, out_dir: Path = Path("reports
     for exp in exps:
         if progress:
             progress(f"{exp.id}: {exp.title}")
-        sections.append(evaluate(exp, runner))
+        sections.append(evaluate(exp, runner, mc_runs=mc_runs, progress=progress))
     out_dir.mkdir(parents=True, exist_ok=True)
     md = _markdown(sections)
     paths = [out_dir / "report.md", out_dir / "report.html"]
