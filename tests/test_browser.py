@@ -1,0 +1,128 @@
+"""End to end in a real headless Chromium: page → 3-D canvas → first result → move a
+Q-weight slider (its number box) → a new result arrives (plot data and metrics change),
+while a second browser's session stays as it was. A screenshot of every run goes to
+``test-output/``.
+
+Needs Debian's ``chromium`` (/usr/bin/chromium) and Playwright's Python package (its own
+browser download does not work on these machines). Without them the test skips locally
+and fails when ``CI`` is set.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = os.environ.get("WORKBENCH_CHROMIUM", "/usr/bin/chromium")
+ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync",
+        "--no-first-run"]
+TIMEOUT_MS = 30_000
+OUT = Path(__file__).resolve().parents[1] / "test-output"
+
+
+def _require_browser():
+    missing = []
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        missing.append("the playwright package (pip install playwright)")
+        sync_playwright = None
+    if not (Path(CHROMIUM).exists() or shutil.which(CHROMIUM)):
+        missing.append(f"chromium at {CHROMIUM} (apt-get install chromium)")
+    if missing:
+        why = "browser test needs " + " and ".join(missing)
+        if os.environ.get("CI"):
+            pytest.fail(why)
+        pytest.skip(why)
+    return sync_playwright
+
+
+def _number_box(page, label: str):
+    """The number text box beside a slider, found from the slider's label."""
+    return page.locator(f"xpath=//label[normalize-space(text())='{label}']"
+                        "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                        "//input[contains(@class,'NumberInput-input')]").first
+
+
+PLOT_DATA = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
+    .map(gd => JSON.stringify((gd.data || []).map(d => d.y))).join('|')"""
+
+
+TOKEN = """() => Object.entries(localStorage)
+    .filter(([k, v]) => k.endsWith('workbench.token')).map(([k, v]) => v)[0]"""
+METRICS = """() => Array.from(document.querySelectorAll('table'))
+    .filter(t => t.textContent.includes('overshoot')).map(t => t.textContent).join('|')"""
+
+
+def _wait_until(predicate, timeout_s: float, what: str) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.1)
+
+
+def test_slider_change_in_the_browser_brings_a_new_result():
+    sync_playwright = _require_browser()
+    from workbench.server import start
+
+    server, app = start(host="127.0.0.1", port=0)
+    url = f"http://127.0.0.1:{server.get_port()}/"
+    OUT.mkdir(exist_ok=True)
+    shot = OUT / f"browser-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            try:
+                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page.set_default_timeout(TIMEOUT_MS)
+                # a second browser (own context: own localStorage), loading alongside; its
+                # session must stay untouched by the first one's sliders
+                other = browser.new_context(viewport={"width": 640, "height": 480}).new_page()
+                other.set_default_timeout(TIMEOUT_MS)
+                page.goto(url)
+                other.goto(url)
+                page.locator('canvas[data-engine^="three.js"]').first.wait_for(
+                    state="attached", timeout=TIMEOUT_MS)
+                _wait_until(lambda: len([s for s in app.live_sessions() if s.runs_done]) >= 2,
+                            45, "both browsers' first runs")
+                token = page.evaluate(TOKEN)  # which server session is this page's
+                session = next(s for s in app.live_sessions() if s.token == token)
+                second = next(s for s in app.live_sessions() if s is not session)
+                # Pause playback: software WebGL redraws every animated frame, and these
+                # machines have two cores for the browsers, the server and the test.
+                page.get_by_role("button", name="Pause").dispatch_event("click")
+                _wait_until(lambda: not session.playback.playing, 30, "the Pause button")
+                page.wait_for_function(f"() => ({PLOT_DATA})().length > 10",
+                                       timeout=TIMEOUT_MS)
+                page.wait_for_function(f"() => ({METRICS})().length > 0", timeout=TIMEOUT_MS)
+                plot_before, metrics_before = page.evaluate(PLOT_DATA), page.evaluate(METRICS)
+                second_runs = second.runs_done
+
+                box = _number_box(page, "Q·x")
+                box.fill("-0.5")  # log₁₀ weight: Q[x] = 0.316
+                box.press("Enter")
+                _wait_until(lambda: session.result is not None
+                            and abs(session.result.Q[0, 0] - 10 ** -0.5) < 1e-3, 30,
+                            "the engine to re-run with the new weight")
+                page.wait_for_function(f"before => ({PLOT_DATA})() !== before", arg=plot_before,
+                                       timeout=TIMEOUT_MS)
+                page.wait_for_function(f"before => ({METRICS})() !== before",
+                                       arg=metrics_before, timeout=TIMEOUT_MS)
+                page.screenshot(path=str(shot))
+
+                assert second.runs_done == second_runs
+                assert second.settings.scenario.get("weights") is None
+                assert _number_box(other, "Q·x").input_value() == "0"
+                assert _number_box(page, "Q·x").input_value() == "-0.5"
+            finally:
+                browser.close()
+    finally:
+        app.stop()
+        server.stop()
+    assert shot.exists() and shot.stat().st_size > 10_000

@@ -1,0 +1,402 @@
+"""The browser workbench driven in-process: setting a viser handle's ``value`` fires its
+callback (in this thread, ``event.client is None``), exactly what a browser's change does,
+so these tests check that the GUI re-runs the same engine the CLI uses.
+
+No browser here (see test_browser.py): sessions put their elements on ``server.gui`` /
+``server.scene`` of a real viser server bound to 127.0.0.1 on a free port.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+viser = pytest.importorskip("viser")
+
+from workbench import cli  # noqa: E402
+from workbench.gui import scene as gs  # noqa: E402
+from workbench.gui.app import WorkbenchApp  # noqa: E402
+from workbench.gui.session import Session, Worker  # noqa: E402
+from workbench.gui.settings import Settings, default_scenario, transfer  # noqa: E402
+
+import models  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+_count = iter(range(10_000))
+
+
+def make_session(server, model: str = "birotor_appendage", **kw) -> Session:
+    n = next(_count)
+    settings = kw.pop("settings", None) or Settings(scenario=default_scenario(model))
+    s = Session(gui=server.gui, scene=server.scene, settings=settings, prefix=f"/t{n}",
+                name=f"test{n}", debounce_s=0.005, **kw)
+    s.request_run()
+    assert s.wait_idle(60), "the first run did not finish"
+    return s
+
+
+@pytest.fixture
+def session(server):
+    s = make_session(server)
+    yield s
+    s.close()
+
+
+def test_weight_slider_reruns_engine_with_new_weight(session):
+    first = session.result
+    assert first is not None and first.status == "ok"
+    runs, plots = session.runs_done, session.panels.plot.updates
+    metrics_before = session.panels.metrics.content
+    y_before = np.array(session.panels.plot.figure.data[0]["y"])
+
+    session.panels.q["x"].value = -0.5  # log₁₀: Q[x] = 0.316
+    assert session.wait_idle(30)
+
+    r = session.result
+    assert r is not first and session.runs_done == runs + 1, session.message
+    assert r.Q[0, 0] == pytest.approx(10 ** -0.5, rel=1e-3)
+    assert session.settings.scenario["weights"]["Q"][0] == pytest.approx(0.3162)
+    # the same engine the CLI runs, with the new weights
+    assert session.panels.plot.updates == plots + 1
+    assert not np.allclose(np.array(session.panels.plot.figure.data[0]["y"]), y_before)
+    assert session.panels.metrics.content != metrics_before
+    assert session.latencies_ms[-1] > 0
+
+
+def test_value_outside_slider_range_is_clipped_with_message(session):
+    session.panels.q["theta2"].value = 12.0  # typed into the number box beside the slider
+    assert session.wait_idle(30)
+    assert "weights.Q[theta2]" in session.message and "[-4, 3]" in session.message
+    assert session.panels.q["theta2"].value == pytest.approx(3.0)  # put back in range
+    assert session.result.Q[3, 3] == pytest.approx(1000.0)
+
+    session.panels.duration.value = 1e9
+    assert session.wait_idle(30)
+    assert "duration" in session.message and "[1, 60] s" in session.message
+    assert session.result.scenario.duration == 60.0
+
+
+def test_not_a_number_is_refused_and_settings_kept(session):
+    before = json.dumps(session.settings.to_dict(), sort_keys=True)
+    runs = session.runs_done
+    session.panels.r["tau"].value = math.nan
+    assert session.wait_idle(10)
+    assert "weights.R[tau]" in session.message and "finite" in session.message
+    assert json.dumps(session.settings.to_dict(), sort_keys=True) == before
+    assert session.runs_done == runs
+
+
+def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
+    good = session.result
+    session.panels.initial["theta1"].value = 40.0  # tips the appendage over (unweighted θ2)
+    assert session.wait_idle(30)
+    assert session.result is good
+    assert session.failed is not None and session.failed.status == "diverged"
+    assert "diverged" in session.message and "kept" in session.message
+    labels = [t["name"] for t in session.panels.plot.figure.data]
+    assert any("not kept" in name for name in labels)
+    exported = json.loads(session.export_json())
+    assert exported["result"]["status"] == "ok"  # export holds the good run
+
+
+def test_two_sessions_do_not_see_each_other(server):
+    a, b = make_session(server), make_session(server)
+    try:
+        b_settings = json.dumps(b.settings.to_dict(), sort_keys=True)
+        b_result, b_runs = b.result, b.runs_done
+        a.panels.q["z"].value = 1.5
+        a.panels.reference["x"].value = 0.5
+        assert a.wait_idle(30) and b.wait_idle(5)
+        assert a.result.Q[1, 1] == pytest.approx(10 ** 1.5, rel=1e-3), a.message
+        assert a.result.scenario.reference == {"x": 0.5}
+        assert b.result is b_result and b.runs_done == b_runs
+        assert json.dumps(b.settings.to_dict(), sort_keys=True) == b_settings
+        assert b.panels.q["z"].value == pytest.approx(0.0)
+    finally:
+        a.close(), b.close()
+
+
+def test_newest_request_wins_and_cancels_the_running_one():
+    delivered: list[str] = []
+    cancelled = threading.Event()
+    started = threading.Event()
+    errors: list[BaseException] = []
+    w = Worker("test-worker", on_error=lambda kind, exc: errors.append(exc), debounce_s=0.5)
+
+    def slow(cancel: threading.Event) -> str:
+        started.set()
+        if cancel.wait(5.0):
+            cancelled.set()
+        return "slow"
+
+    try:
+        w.submit("run", slow, delivered.append)
+        assert started.wait(5)
+        burst = [threading.Thread(target=w.submit, args=("run", lambda c, i=i: f"v{i}",
+                                                         delivered.append))
+                 for i in range(20)]  # a drag: many values at once, from many threads
+        for t in burst:
+            t.start()
+        for t in burst:
+            t.join()
+        w.submit("run", lambda c: "last", delivered.append)
+        assert w.wait_idle(10)
+        assert cancelled.is_set(), "the running job was not cancelled"
+        assert "slow" not in delivered
+        assert delivered == ["last"]  # within the debounce window: only the newest runs
+        # another kind waits its turn, it does not cancel
+        w.submit("graph", lambda c: "g", delivered.append)
+        w.submit("run", lambda c: "r", delivered.append)
+        assert w.wait_idle(10) and {"g", "r"} <= set(delivered)
+        w.submit("run", lambda c: 1 / 0, delivered.append)
+        assert w.wait_idle(10) and isinstance(errors[-1], ZeroDivisionError)
+        w.submit("run", lambda c: "alive", delivered.append)  # the owner thread survived
+        assert w.wait_idle(10) and delivered[-1] == "alive"
+    finally:
+        w.stop()
+
+
+def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, session, tmp_path,
+                                                                    capsys):
+    session.panels.q["theta1"].value = 0.5
+    session.panels.tau_on.value = True
+    session.panels.tau_max.value = 4.0
+    assert session.wait_idle(30)
+    assert session.result.scenario.limits == {"tau_max": 4.0}
+    path = tmp_path / "tuned.json"
+    path.write_text(session.export_json())
+
+    assert cli.main(["run", str(path), "--json"]) == 0
+    headless = json.loads(capsys.readouterr().out)
+    assert headless["weights"] == session.result.to_dict()["weights"]
+    assert headless["metrics"]["x"]["settling_time"] == pytest.approx(
+        session.result.metrics["x"]["settling_time"], rel=1e-9)
+
+    toml = tmp_path / "tuned.toml"
+    toml.write_text(session.export_toml())
+    assert cli.main(["run", str(toml), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["weights"] == headless["weights"]
+
+    other = make_session(server)
+    try:
+        assert other.import_text(path.read_text(), filename="tuned.json"), other.message
+        assert other.wait_idle(30)
+        assert other.settings.to_dict() == session.settings.to_dict()
+        np.testing.assert_array_equal(other.result.sim.x, session.result.sim.x)
+        assert other.panels.q["theta1"].value == pytest.approx(0.5)
+        assert other.panels.tau_on.value is True
+        assert not other.import_text("{not json", filename="broken.json")
+        assert "import" in other.message and other.settings.to_dict() == session.settings.to_dict()
+    finally:
+        other.close()
+
+
+def test_teaching_preset_loads_a_table_row(session):
+    panels = session.panels
+    exp_label = next(k for k in panels.experiment.options if k.startswith("table_6_1"))
+    panels.experiment.value = exp_label
+    row = next(k for k in panels.exp_run.options if k.startswith("3 — w/ appendage"))
+    panels.exp_run.value = row
+    assert session.wait_idle(30)
+    scn = session.result.scenario
+    assert scn.model == "birotor_appendage" and scn.initial == {"theta1": 5.0}
+    assert session.result.Q[2, 2] == pytest.approx(10.0)  # row 3 weighs θ1 by 10
+    assert panels.q["theta1"].value == pytest.approx(1.0)
+    assert "loaded preset" in session.message
+
+
+def test_compare_overlays_the_conventional_vehicle(session):
+    session.panels.compare.value = True
+    assert session.wait_idle(30)
+    assert session.partner is not None and session.partner.model.name == "birotor"
+    assert session.partner.scenario.initial == session.result.scenario.initial
+    names = {t["name"] for t in session.panels.plot.figure.data}
+    assert len(names) == 2
+    assert "w/o appendage" in session.panels.metrics.content
+
+
+def test_model_switch_rebuilds_sliders_by_state_name(session):
+    title = models.SPECS["quadrotor"].title
+    session.panels.model.value = title
+    assert session.wait_idle(30)
+    assert list(session.panels.q) == list(models.SPECS["quadrotor"].state_names)
+    assert list(session.panels.r) == ["U1", "U2", "U3", "U4"]
+    assert session.result.model.name == "quadrotor"
+    assert not session.panels.limits_folder.visible  # no appendage
+
+
+def test_mpc_controller_runs_or_says_why(session):
+    session.panels.duration.value = 3.0
+    session.panels.controller.value = "A-MPC"
+    assert session.wait_idle(60)
+    if session.result.scenario.controller == "ampc":
+        assert session.result.status == "ok"
+        assert not session.panels.np_.disabled
+        session.panels.np_.value = 20
+        session.panels.rate_on.value = True
+        assert session.wait_idle(60)
+        assert session.result.scenario.mpc["Np"] == 20
+        assert "tau_rate_max" in session.result.scenario.limits
+    else:  # MPC not installed: a message, the LQR result stays
+        assert "not available" in session.message or "mpc" in session.message.lower()
+    assert not session.panels.progress.visible
+
+
+def test_planner_graph_start_goal_and_flight(session):
+    planner = pytest.importorskip("workbench.planning")
+    session.planner_request("graph")
+    assert session.wait_idle(30)
+    ps = session.planner
+    assert ps.plan is not None and ps.plan.found, session.message
+    assert session.view_mode == "planner"
+    n = len(ps.cover.bounds)
+    wxyzs, positions, scales = gs.node_instances(ps.cover.bounds)
+    assert positions.shape == (n, 3) and scales.shape == (n, 3)
+
+    obstacle = session.planner.omap.obstacles[0]
+    inside = ((obstacle.xmin + obstacle.xmax) / 2, (obstacle.zmin + obstacle.zmax) / 2)
+    before = json.dumps(session.settings.planner)
+    session.panels.start.value = inside
+    assert session.wait_idle(30)
+    assert "start" in session.message  # not in free space: a message, nothing lost
+    assert session.planner.plan is ps.plan or not session.planner.plan.found
+    assert json.dumps(session.settings.planner) == before  # the bad point was not kept
+    session.panels.start.value = (2.5, 2.0)
+    assert session.wait_idle(30) and session.planner.plan.found
+
+    session.planner_request("fly")
+    time.sleep(0.3)
+    session.panels.cancel.value = True  # the Cancel button
+    assert session.wait_idle(30)
+    assert session.worker.running_kind is None and not session.panels.progress.visible
+
+
+def test_playback_moves_the_vehicle(session):
+    session.set_playing(True)
+    session.tick(0.5)
+    session.tick(0.5)
+    assert session.playback.time == pytest.approx(1.0)
+    session.seek(1e6)
+    assert session.playback.time == pytest.approx(session.duration())
+    session.panels.play.value = True  # click: pause
+    assert not session.playback.playing
+
+
+def test_meshes_are_built_once_and_poses_follow_the_states():
+    assert gs.body_mesh("quadrotor_appendage") is gs.body_mesh("quadrotor_appendage")
+    assert gs.appendage_mesh("birotor") is None
+    m = models.get("birotor_appendage")
+    x = np.zeros((2, 8))
+    x[:, 3] = math.pi / 2
+    x[1, 2] = math.pi / 2  # body pitched 90° counter-clockwise
+    tr = gs.track_from_states(m, np.array([0.0, 1.0]), x)
+    half_h = m.params["h"] / 2
+    np.testing.assert_allclose(tr.joint_position[0], [0, 0, -half_h], atol=1e-12)
+    np.testing.assert_allclose(tr.joint_position[1], [half_h, 0, 0], atol=1e-12)
+    rot = gs.Rotation.from_quat(tr.body_wxyz[1], scalar_first=True)
+    np.testing.assert_allclose(rot.apply([1, 0, 0]), [0, 0, 1], atol=1e-12)  # +x side up
+    q = models.get("quadrotor")
+    xq = np.zeros((1, 12))
+    xq[0, 2] = 1.0  # 1 m down (z points down)
+    assert gs.track_from_states(q, np.zeros(1), xq).body_position[0, 2] == pytest.approx(-1.0)
+    hover = np.tile(q.hover()[1], (1, 1))
+    np.testing.assert_allclose(gs.rotor_thrusts(q, hover), np.ones((1, 4)))
+
+
+def test_partner_scenario_keeps_weights_by_name():
+    scn = {"model": "birotor_appendage", "initial": {"theta1": 5.0, "theta2": 80.0},
+           "weights": {"Q": [2, 1, 3, 0.5, 1, 1, 1, 0], "R": [4, 4, 0.01]},
+           "limits": {"tau_max": 2.0}, "params": {"joint_stop": True}}
+    out = transfer(scn, "birotor")
+    assert out["weights"] == {"Q": [2, 1, 3, 1, 1, 1], "R": [4, 4]}
+    assert out["initial"] == {"theta1": 5.0}
+    assert "limits" not in out and "params" not in out
+
+
+class _FakeClient:
+    """What the app uses of a viser client, on the server's shared GUI and scene."""
+
+    def __init__(self, server, client_id: int, storage: dict) -> None:
+        self.client_id, self.gui, self.scene = client_id, server.gui, server.scene
+        self.storage = storage
+        self.local_storage = SimpleNamespace(get_item=lambda k, timeout=None: storage.get(k),
+                                             set_item=storage.__setitem__)
+        self.camera = SimpleNamespace(position=None, look_at=None)
+        self.downloads: list[tuple[str, bytes]] = []
+
+    def add_notification(self, *a, **kw):
+        return None
+
+    def send_file_download(self, name, content, **kw):
+        self.downloads.append((name, content))
+
+    def atomic(self):
+        import contextlib
+        return contextlib.nullcontext()
+
+
+def test_reconnect_resumes_settings_and_result(server):
+    app = WorkbenchApp(server, restore_timeout_s=0.1)
+    storage: dict = {}
+    try:
+        c1 = _FakeClient(server, 9001, storage)
+        app._connect(c1)
+        s1 = app.session_of(9001)
+        assert s1.wait_idle(30)
+        s1.panels.q["z"].value = 0.7
+        assert s1.wait_idle(30)
+        s1.panels.export_json.value = True  # the Export button: a download to the browser
+        assert c1.downloads and json.loads(c1.downloads[-1][1])["scenario"]["weights"]
+        kept = s1.result
+        app._disconnect(c1)  # the connection drops
+        assert app.session_of(9001) is None
+
+        c2 = _FakeClient(server, 9002, storage)  # the same browser reconnects
+        app._connect(c2)
+        s2 = app.session_of(9002)
+        assert s2.wait_idle(30)
+        assert s2.result is kept and s2.settings.to_dict() == s1.settings.to_dict()
+        assert s2.panels.q["z"].value == pytest.approx(0.7)
+        assert "resumed" in s2.message or s2.result is kept
+
+        other = _FakeClient(server, 9003, {})  # another browser: its own fresh session
+        app._connect(other)
+        s3 = app.session_of(9003)
+        assert s3.wait_idle(30)
+        assert s3.settings.scenario.get("weights") is None and s3.token != s2.token
+    finally:
+        app.stop()
+
+
+def test_serve_binds_localhost_and_reports_busy_port(capsys):
+    from workbench.server import start
+
+    a_srv, a_app = start(port=0)
+    try:
+        port = a_srv.get_port()
+        assert a_srv.get_host() == "127.0.0.1"
+        b_srv, b_app = start(port=port)  # busy: viser moves to the next free port
+        try:
+            assert b_srv.get_port() != port
+        finally:
+            b_app.stop(), b_srv.stop()
+    finally:
+        a_app.stop(), a_srv.stop()
+    args = cli.build_parser().parse_args(["serve"])
+    assert (args.host, args.port) == ("127.0.0.1", 8080)
+    with pytest.raises(models.ConfigError, match="--port"):
+        start(port=70000)

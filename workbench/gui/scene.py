@@ -1,0 +1,525 @@
+"""The 3-D scene: vehicle meshes (trimesh, built once per vehicle and cached), their poses
+along a run, and the planner's obstacle map.
+
+Display frame: z up, metres. Planar vehicles fly in the x–z plane (y = const); the
+quadrotors' earth frame has z down, so it is shown rotated by π about x (x, −y, −z).
+Only transforms change during playback; meshes are sent once per scene.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+import models
+
+# -- colours (RGBA) --------------------------------------------------------------------------
+BODY = (52, 101, 164, 255)
+BODY_PARTNER = (150, 150, 150, 255)
+ARM = (60, 60, 60, 255)
+ROTOR = (30, 30, 30, 200)
+ROD = (200, 120, 40, 255)
+MASS = (204, 64, 40, 255)
+THRUST = (46, 160, 67, 255)
+
+VEHICLE_HEIGHT = 1.5
+"""Hover is drawn this far above the grid, so that steps down stay visible."""
+PARTNER_OFFSET_Y = 1.2
+"""The comparison vehicle flies beside the main one, shifted in y (out of the x–z plane)."""
+THRUST_SCALE = 0.25
+"""Length (m) of a thrust bar at the hover thrust of that rotor."""
+
+_FLIP = Rotation.from_euler("x", math.pi)  # NED earth/body → z-up display
+
+
+# -- meshes ----------------------------------------------------------------------------------
+def _linear(rgba: Sequence[int]) -> np.ndarray:
+    """sRGB colour → the linear values glTF stores (else the browser shows it washed out)."""
+    c = np.asarray(rgba, float) / 255.0
+    rgb = np.where(c[:3] <= 0.04045, c[:3] / 12.92, ((c[:3] + 0.055) / 1.055) ** 2.4)
+    return np.append(rgb, c[3:])
+
+
+def _colored(mesh: trimesh.Trimesh, rgba: Sequence[int]) -> trimesh.Trimesh:
+    # viser's client reads vertex colours as sRGB, as given; PBR factors are linear.
+    mesh.visual.face_colors = np.tile(np.asarray(rgba, np.uint8), (len(mesh.faces), 1))
+    return mesh
+
+
+def _rotor_disc(radius: float, at: Sequence[float]) -> trimesh.Trimesh:
+    disc = trimesh.creation.cylinder(radius=radius, height=0.012, sections=32)
+    disc.apply_translation(at)
+    return _colored(disc, ROTOR)
+
+
+def _arm(a: Sequence[float], b: Sequence[float], radius: float) -> trimesh.Trimesh:
+    return _colored(trimesh.creation.cylinder(radius=radius, segment=np.array([a, b])), ARM)
+
+
+@functools.lru_cache(maxsize=None)
+def body_mesh(model_name: str, *, partner: bool = False) -> trimesh.Trimesh:
+    """Body, rotor arms and rotor discs in the display body frame (z up, x forward).
+
+    Cached: each vehicle is built once per process and reused by every scene.
+    """
+    spec = models.SPECS[model_name]
+    p = spec.default_params("thesis")
+    color = BODY_PARTNER if partner else BODY
+    parts: list[trimesh.Trimesh] = []
+    if spec.planar:
+        half_l, h = p["L"] / 2, p.get("h", models.TABLE_4_1["h"])
+        parts.append(_colored(trimesh.creation.box(extents=(0.12, 0.12, h)), color))
+        for side in (-1, 1):
+            tip = (side * half_l, 0.0, h / 2 - 0.02)
+            parts.append(_arm((0, 0, h / 2 - 0.02), tip, 0.012))
+            parts.append(_colored(trimesh.creation.cylinder(radius=0.02, height=0.05,
+                                                            sections=16), ARM)
+                         .apply_translation((tip[0], 0, tip[2] + 0.025)))
+            parts.append(_rotor_disc(0.11, (tip[0], 0.0, tip[2] + 0.055)))
+    else:
+        a = p["d"] / math.sqrt(2)
+        parts.append(_colored(trimesh.creation.box(extents=(0.16, 0.16, 0.07)), color))
+        for sx, sy in _ROTOR_SIGNS:
+            tip = (sx * a, sy * a, 0.0)
+            parts.append(_arm((0, 0, 0), tip, 0.012))
+            parts.append(_rotor_disc(0.1, (tip[0], tip[1], 0.04)))
+    return trimesh.util.concatenate(parts)
+
+
+@functools.lru_cache(maxsize=None)
+def appendage_mesh(model_name: str) -> trimesh.Trimesh | None:
+    """Rod plus point mass hanging from the joint (origin) along −z; None without one."""
+    spec = models.SPECS[model_name]
+    if not spec.appendage_states:
+        return None
+    p = spec.default_params("thesis")
+    length = p["l"]
+    rod = _colored(trimesh.creation.cylinder(radius=0.008, segment=[(0, 0, 0), (0, 0, -length)]),
+                   ROD)
+    mass = _colored(trimesh.creation.icosphere(subdivisions=2, radius=0.035 * (p["m"] / 0.75) ** (1 / 3)),
+                    MASS).apply_translation((0, 0, -length))
+    hinge = _colored(trimesh.creation.icosphere(subdivisions=1, radius=0.015), ARM)
+    return trimesh.util.concatenate([rod, mass, hinge])
+
+
+@functools.lru_cache(maxsize=None)
+def thrust_bar_mesh() -> trimesh.Trimesh:
+    """Unit bar from the origin along +z; scaled in z by the rotor's thrust."""
+    bar = trimesh.creation.cylinder(radius=0.012, segment=[(0, 0, 0), (0, 0, 1.0)], sections=12)
+    return _colored(bar, THRUST)
+
+
+@functools.lru_cache(maxsize=None)
+def unit_box() -> trimesh.Trimesh:
+    """1 × 1 × 1 box centred at the origin: one mesh, many instances (planner nodes)."""
+    return trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+
+
+def translucent(mesh: trimesh.Trimesh, rgba: Sequence[int]) -> trimesh.Trimesh:
+    """A copy with one blended PBR material, which glTF viewers draw see-through."""
+    out = mesh.copy()
+    material = trimesh.visual.material.PBRMaterial(
+        baseColorFactor=list(_linear(rgba)), alphaMode="BLEND", doubleSided=True,
+        metallicFactor=0.0, roughnessFactor=1.0)
+    out.visual = trimesh.visual.TextureVisuals(material=material)
+    return out
+
+
+# Quadrotor "x" rotor layout (display body frame, y flipped): rotors 1..4 are front-left,
+# front-right, rear-right, rear-left in the thesis' NED body frame (from the U ↔ ω² map).
+_ROTOR_SIGNS = ((1, 1), (1, -1), (-1, -1), (-1, 1))
+
+
+def rotor_positions(model_name: str) -> np.ndarray:
+    """Where each rotor's thrust bar starts, display body frame (r, 3)."""
+    spec = models.SPECS[model_name]
+    p = spec.default_params("thesis")
+    if spec.planar:
+        top = p.get("h", models.TABLE_4_1["h"]) / 2 + 0.05
+        return np.array([(-p["L"] / 2, 0.0, top), (p["L"] / 2, 0.0, top)])
+    a = p["d"] / math.sqrt(2)
+    return np.array([(sx * a, sy * a, 0.05) for sx, sy in _ROTOR_SIGNS])
+
+
+# -- poses along a run -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Track:
+    """Display poses of one vehicle at every output sample of a run.
+
+    Attributes
+    ----------
+    t : (m,) s
+    body_position : (m, 3), body_wxyz : (m, 4)
+    joint_position, joint_wxyz : (m, 3), (m, 4) or None without an appendage
+    thrust : (m, r) rotor thrusts as a fraction of hover (bar length / THRUST_SCALE)
+    """
+
+    model_name: str
+    t: np.ndarray
+    body_position: np.ndarray
+    body_wxyz: np.ndarray
+    joint_position: np.ndarray | None
+    joint_wxyz: np.ndarray | None
+    thrust: np.ndarray | None
+
+    def index(self, time: float) -> int:
+        """Sample at or just before ``time`` (clamped to the run)."""
+        k = int(np.searchsorted(self.t, time, side="right")) - 1
+        return min(max(k, 0), len(self.t) - 1)
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1]) if len(self.t) else 0.0
+
+    def path(self, max_points: int = 400) -> np.ndarray:
+        """Body positions, thinned for a trajectory trace (p, 3)."""
+        step = max(1, math.ceil(len(self.t) / max_points))
+        pts = self.body_position[::step]
+        if len(self.t) and (len(self.t) - 1) % step:
+            pts = np.vstack([pts, self.body_position[-1:]])
+        return pts
+
+
+def _about_minus_y(angle: np.ndarray) -> np.ndarray:
+    """Quaternions (m, 4) of counter-clockwise rotations in the x–z plane (seen with x
+    right and z up, i.e. about −y)."""
+    half = 0.5 * np.asarray(angle, float)
+    return np.column_stack([np.cos(half), np.zeros_like(half), -np.sin(half),
+                            np.zeros_like(half)])
+
+
+def track_from_states(model: models.Model, t: np.ndarray, x: np.ndarray,
+                      u: np.ndarray | None = None) -> Track:
+    """Poses of ``model`` along states ``x`` (m, n) (SI, model order) and inputs ``u``."""
+    spec = model.spec
+    col = {name: x[:, i] for i, name in enumerate(model.state_names)}
+    m = len(t)
+    p = model.params
+    joint_pos = joint_q = None
+    if spec.planar:
+        th1 = col["theta1"]
+        pos = np.column_stack([col["x"], np.zeros(m), col["z"]])
+        q_body = _about_minus_y(th1)
+        if "theta2" in col:
+            half_h = p["h"] / 2
+            joint_pos = pos + np.column_stack([half_h * np.sin(th1), np.zeros(m),
+                                               -half_h * np.cos(th1)])
+            # θ2 is the absolute rod angle; the rod hangs down at θ2 = π/2.
+            joint_q = _about_minus_y(col["theta2"] - math.pi / 2)
+    else:
+        pos = np.column_stack([col["x"], -col["y"], -col["z"]])
+        ned = Rotation.from_euler("ZYX", np.column_stack([col["psi"], col["theta"], col["phi"]]))
+        q_body = (_FLIP * ned * _FLIP).as_quat(scalar_first=True)
+        if "phi_a" in col:
+            joint_pos = pos.copy()
+            pend = (Rotation.from_euler("y", col["theta_a"][:, None])
+                    * Rotation.from_euler("x", col["phi_a"][:, None]))
+            joint_q = (_FLIP * pend * _FLIP).as_quat(scalar_first=True)
+    return Track(model.name, np.asarray(t, float), pos, q_body, joint_pos, joint_q,
+                 None if u is None else rotor_thrusts(model, u))
+
+
+def rotor_thrusts(model: models.Model, u: np.ndarray) -> np.ndarray:
+    """Per-rotor thrust as a fraction of its hover value (m, r)."""
+    u = np.atleast_2d(np.asarray(u, float))
+    _, u_e = model.hover()
+    if model.spec.planar:
+        idx = [model.input_index(n) for n in model.spec.rotor_inputs]
+        return u[:, idx] / u_e[idx]
+    p = model.params
+    a = p["d"] / math.sqrt(2)
+    s = np.column_stack([u[:, 0] / p["K_T"], u[:, 1] / (p["K_T"] * a), u[:, 2] / (p["K_T"] * a),
+                         u[:, 3] / p["K_d"]])
+    mix = np.array([[1, 1, 1, 1], [1, -1, 1, -1], [1, -1, -1, 1], [1, 1, -1, -1]]) / 4.0
+    omega_sq = np.clip(s @ mix.T, 0.0, None)  # ω_i² of rotors 1..4 (spec §6.3)
+    return omega_sq * p["K_T"] / (u_e[0] / 4)
+
+
+def track_from_result(result: Any) -> Track:
+    """Poses along an engine :class:`~workbench.engine.Result`."""
+    return track_from_states(result.model, result.sim.t, result.sim.x, result.sim.u)
+
+
+def track_from_trajectory(trajectory: Mapping[str, Sequence[float]],
+                          model_name: str | None = None) -> Track | None:
+    """Poses along a planner flight's ``trajectory`` (``t`` plus each state by name)."""
+    if model_name is None:
+        model_name = next((n for n in ("birotor_appendage", "birotor", "quadrotor_appendage",
+                                       "quadrotor")
+                           if set(models.SPECS[n].state_names) <= set(trajectory)), None)
+    if model_name is None or "t" not in trajectory:
+        return None
+    model = models.get(model_name)
+    x = np.column_stack([np.asarray(trajectory[n], float) for n in model.state_names])
+    return track_from_states(model, np.asarray(trajectory["t"], float), np.nan_to_num(x))
+
+
+# -- scene nodes of one vehicle ------------------------------------------------------------------
+class VehicleNodes:
+    """The scene nodes of one vehicle in one scene (a browser's, or the shared one).
+
+    Meshes are added once; :meth:`show` only moves frames and rescales thrust bars.
+    """
+
+    def __init__(self, scene: Any, name: str, model_name: str, *, partner: bool = False,
+                 label: str = "", offset: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        self.model_name = model_name
+        self.name = name
+        self.offset = np.asarray(offset, float)
+        self.body = scene.add_frame(f"{name}/body", show_axes=False, position=self.offset)
+        scene.add_mesh_trimesh(f"{name}/body/mesh", body_mesh(model_name, partner=partner),
+                               cast_shadow=False, receive_shadow=False)
+        self.bars = []
+        for i, at in enumerate(rotor_positions(model_name)):
+            self.bars.append(scene.add_mesh_trimesh(
+                f"{name}/body/thrust{i}", thrust_bar_mesh(), position=tuple(at),
+                scale=(1.0, 1.0, THRUST_SCALE), cast_shadow=False, receive_shadow=False))
+        if label:
+            scene.add_label(f"{name}/body/label", label, position=(0.0, 0.0, 0.45))
+        mesh = appendage_mesh(model_name)
+        self.joint = None
+        if mesh is not None:
+            self.joint = scene.add_frame(f"{name}/joint", show_axes=False, position=self.offset)
+            scene.add_mesh_trimesh(f"{name}/joint/mesh", mesh, cast_shadow=False,
+                                   receive_shadow=False)
+        self._last_bar: list[float] = [THRUST_SCALE] * len(self.bars)
+
+    def show(self, track: Track, k: int) -> None:
+        """Move the vehicle to sample ``k`` of ``track``."""
+        self.body.position = tuple(track.body_position[k] + self.offset)
+        self.body.wxyz = tuple(track.body_wxyz[k])
+        if self.joint is not None and track.joint_position is not None:
+            self.joint.position = tuple(track.joint_position[k] + self.offset)
+            self.joint.wxyz = tuple(track.joint_wxyz[k])
+        if track.thrust is not None:
+            for i, bar in enumerate(self.bars):
+                length = max(1e-3, float(track.thrust[k, i]) * THRUST_SCALE)
+                if abs(length - self._last_bar[i]) > 1e-3:  # skip unchanged props
+                    bar.scale = (1.0, 1.0, length)
+                    self._last_bar[i] = length
+
+    def remove(self, scene: Any) -> None:
+        scene.remove_by_name(self.name)
+
+
+def path_segments(points: np.ndarray) -> np.ndarray:
+    """Consecutive points as line segments (p−1, 2, 3) for ``add_line_segments``."""
+    points = np.asarray(points, float)
+    if len(points) < 2:
+        return np.zeros((0, 2, 3))
+    return np.stack([points[:-1], points[1:]], axis=1)
+
+
+# -- the planner's map -----------------------------------------------------------------------
+NODE_RGBA = (70, 140, 230, 60)
+OBSTACLE_RGBA = (90, 90, 90, 255)
+MAP_DEPTH = 1.0
+"""Thickness (y) of the drawn obstacles and nodes; the map itself is the x–z plane."""
+
+
+@functools.lru_cache(maxsize=None)
+def node_box() -> trimesh.Trimesh:
+    """The unit box every cover node is drawn with (translucent, batched)."""
+    return translucent(unit_box(), NODE_RGBA)
+
+
+def obstacle_mesh(obstacle_map: Any) -> trimesh.Trimesh | None:
+    """All obstacles of a map as one mesh, extruded MAP_DEPTH in y."""
+    from planner import ConvexPolygon
+
+    parts = []
+    for ob in obstacle_map.obstacles:
+        if isinstance(ob, ConvexPolygon):
+            v = ob.as_array()
+            prism = trimesh.creation.convex_hull(np.vstack([
+                np.column_stack([v[:, 0], np.full(len(v), -MAP_DEPTH / 2), v[:, 1]]),
+                np.column_stack([v[:, 0], np.full(len(v), MAP_DEPTH / 2), v[:, 1]])]))
+            parts.append(prism)
+        else:
+            box = trimesh.creation.box(extents=(ob.xmax - ob.xmin, MAP_DEPTH, ob.zmax - ob.zmin))
+            box.apply_translation(((ob.xmin + ob.xmax) / 2, 0, (ob.zmin + ob.zmax) / 2))
+            parts.append(box)
+    if not parts:
+        return None
+    return _colored(trimesh.util.concatenate(parts), OBSTACLE_RGBA)
+
+
+def node_instances(bounds: np.ndarray, *, depth: float = MAP_DEPTH * 0.6
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-instance (wxyzs, positions, scales) that turn the unit box into each node
+    rectangle ``[xmin, xmax, zmin, zmax]``."""
+    b = np.asarray(bounds, float).reshape(-1, 4)
+    n = len(b)
+    positions = np.column_stack([(b[:, 0] + b[:, 1]) / 2, np.zeros(n), (b[:, 2] + b[:, 3]) / 2])
+    scales = np.column_stack([b[:, 1] - b[:, 0], np.full(n, depth), b[:, 3] - b[:, 2]])
+    wxyzs = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    return wxyzs, positions, scales
+
+
+# -- one browser's scene ---------------------------------------------------------------------
+TRACE_COLORS = ((31, 119, 180), (214, 39, 40), (44, 160, 44))
+CAMERAS = {
+    # (position, look_at): the x–z plane seen from −y, slightly from above and the side.
+    "vehicle": ((0.1, -2.5, 2.1), (0.5, 0.5, VEHICLE_HEIGHT - 0.05)),
+    "planner": ((10.0, -32.0, 14.0), (10.0, 0.0, 10.0)),
+}
+
+
+class SceneView:
+    """Everything one session draws: the vehicles of the latest run(s) with their traces,
+    and the planner's map, graph, path and flights. Two roots, one visible at a time."""
+
+    def __init__(self, scene: Any, *, prefix: str) -> None:
+        self.scene = scene
+        self.prefix = prefix
+        self.vehicle_root = f"{prefix}/vehicles"
+        self.planner_root = f"{prefix}/planner"
+        self._vroot = scene.add_frame(self.vehicle_root, show_axes=False,
+                                      position=(0.0, 0.0, VEHICLE_HEIGHT))
+        self._proot = scene.add_frame(self.planner_root, show_axes=False, visible=False)
+        self._vehicles: list[tuple[VehicleNodes, Track]] = []
+        self._layout: tuple = ()
+        self._flight: tuple[VehicleNodes, Track] | None = None
+        self._map_key: Any = None
+
+    # -- vehicles --------------------------------------------------------------------
+    def set_runs(self, runs: Sequence[tuple[Track, str, bool]]) -> None:
+        """Show these tracks (main first, then the comparison vehicle)."""
+        layout = tuple((t.model_name, label, partner) for t, label, partner in runs)
+        if layout != self._layout:
+            for nodes, _ in self._vehicles:
+                nodes.remove(self.scene)
+            self._vehicles = []
+            for i, (track, label, partner) in enumerate(runs):
+                offset = (0.0, PARTNER_OFFSET_Y if partner else 0.0, 0.0)
+                nodes = VehicleNodes(self.scene, f"{self.vehicle_root}/v{i}", track.model_name,
+                                     partner=partner, label=label, offset=offset)
+                self._vehicles.append((nodes, track))
+            self._layout = layout
+        else:
+            self._vehicles = [(nodes, track) for (nodes, _), (track, _, _) in
+                              zip(self._vehicles, runs)]
+        for i, (nodes, track) in enumerate(self._vehicles):
+            self.scene.add_line_segments(
+                f"{self.vehicle_root}/trace{i}", path_segments(track.path() + nodes.offset),
+                TRACE_COLORS[i % len(TRACE_COLORS)], thickness=0.012)
+        for i in range(len(self._vehicles), 3):
+            self.scene.remove_by_name(f"{self.vehicle_root}/trace{i}")
+
+    def duration(self, mode: str) -> float:
+        if mode == "planner":
+            return self._flight[1].duration if self._flight else 0.0
+        return max((t.duration for _, t in self._vehicles), default=0.0)
+
+    def show(self, time: float, mode: str) -> None:
+        """Pose every vehicle of ``mode`` at ``time`` (s)."""
+        if mode == "planner":
+            if self._flight is not None:
+                nodes, track = self._flight
+                nodes.show(track, track.index(time))
+            return
+        for nodes, track in self._vehicles:
+            nodes.show(track, track.index(time))
+
+    def set_mode(self, mode: str) -> None:
+        self._vroot.visible = mode == "vehicle"
+        self._proot.visible = mode == "planner"
+
+    @staticmethod
+    def aim_camera(camera: Any, mode: str) -> None:
+        position, look_at = CAMERAS[mode]
+        try:
+            camera.position = position
+            camera.look_at = look_at
+        except Exception:  # a closed connection
+            pass
+
+    # -- planner ---------------------------------------------------------------------
+    def set_map(self, omap: Any) -> None:
+        root = self.planner_root
+        key = (omap.bounds, omap.obstacles)
+        if key != self._map_key:
+            mesh = obstacle_mesh(omap)
+            if mesh is not None:
+                self.scene.add_mesh_trimesh(f"{root}/obstacles", mesh, cast_shadow=False,
+                                            receive_shadow=False)
+            else:
+                self.scene.remove_by_name(f"{root}/obstacles")
+            xmin, xmax, zmin, zmax = omap.bounds
+            corners = np.array([(xmin, 0, zmin), (xmax, 0, zmin), (xmax, 0, zmax),
+                                (xmin, 0, zmax), (xmin, 0, zmin)], float)
+            self.scene.add_line_segments(f"{root}/bounds", path_segments(corners),
+                                         (40, 40, 40), thickness=0.06)
+            self._map_key = key
+        for name, q, color in (("start", omap.start, (30, 170, 60)),
+                               ("goal", omap.goal, (220, 50, 50))):
+            self.scene.add_icosphere(f"{root}/{name}", radius=0.35, color=color,
+                                     position=(q[0], -0.6, q[1]))
+            self.scene.add_label(f"{root}/{name}/label", name, position=(0.0, 0.0, 0.6))
+
+    def set_cover(self, bounds: np.ndarray) -> None:
+        """All nodes as instances of one translucent unit box."""
+        wxyzs, positions, scales = node_instances(bounds)
+        if len(positions):
+            self.scene.add_batched_meshes_trimesh(
+                f"{self.planner_root}/nodes", node_box(), wxyzs, positions,
+                batched_scales=scales, lod="off", cast_shadow=False, receive_shadow=False)
+        else:
+            self.scene.remove_by_name(f"{self.planner_root}/nodes")
+
+    def set_plan(self, plan: Any) -> None:
+        root = self.planner_root
+        for name in ("path", "centroids"):
+            self.scene.remove_by_name(f"{root}/{name}")
+        if not plan.found:
+            return
+        line = np.asarray(plan.polyline, float)
+        pts = np.column_stack([line[:, 0], np.full(len(line), -0.7), line[:, 1]])
+        self.scene.add_line_segments(f"{root}/path", path_segments(pts), (250, 160, 20),
+                                     thickness=0.12)
+        refs = np.asarray(plan.references, float).reshape(-1, 2)
+        if len(refs):
+            self.scene.add_point_cloud(
+                f"{root}/centroids",
+                np.column_stack([refs[:, 0], np.full(len(refs), -0.75), refs[:, 1]]),
+                (250, 120, 0), point_size=0.45, point_shape="circle")
+
+    def set_flight(self, track: Track | None, flight: Mapping[str, Any]) -> None:
+        """The executed trajectory, and a vehicle to play it back."""
+        root = self.planner_root
+        traj = flight.get("trajectory", {})
+        if "x" in traj and "z" in traj:
+            x = np.asarray(traj["x"], float)
+            z = np.asarray(traj["z"], float)
+            step = max(1, len(x) // 600)
+            pts = np.column_stack([x[::step], np.full(len(x[::step]), -0.8), z[::step]])
+            self.scene.add_line_segments(f"{root}/flown", path_segments(pts), (31, 119, 180),
+                                         thickness=0.08)
+        if self._flight is not None:
+            self._flight[0].remove(self.scene)
+            self._flight = None
+        if track is not None:
+            nodes = VehicleNodes(self.scene, f"{root}/vehicle", track.model_name,
+                                 offset=(0.0, -0.9, 0.0))
+            self._flight = (nodes, track)
+            nodes.show(track, 0)
+
+    def set_montecarlo(self, runs: Sequence[Mapping[str, Any]]) -> None:
+        segs = []
+        for r in runs:
+            x, z = np.asarray(r.get("x", []), float), np.asarray(r.get("z", []), float)
+            if len(x) > 1:
+                pts = np.column_stack([x, np.full(len(x), -0.65), z])
+                segs.append(path_segments(pts))
+        name = f"{self.planner_root}/montecarlo"
+        if segs:
+            self.scene.add_line_segments(name, np.concatenate(segs), (120, 120, 120),
+                                         thickness=0.03)
+        else:
+            self.scene.remove_by_name(name)

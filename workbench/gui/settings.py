@@ -1,0 +1,407 @@
+"""What one browser has set: a scenario (the engine's own plain-data form) plus view and
+planner options. Pure data and checks, no viser: the panels write here, the session runs
+what is here, export writes it out.
+
+Every setter clips a value outside its control's range and returns the warning to show
+(naming the field and the allowed range); a value that is not a number raises
+:class:`models.ConfigError` and leaves the settings unchanged.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import models
+from models import ConfigError
+
+from .. import defaults
+from ..scenario import CONTROLLERS, Scenario
+
+CONTROLLER_LABELS: dict[str, str] = {
+    "LQR": "lqr", "constrained LQR": "clqr", "MPC": "mpc", "A-MPC": "ampc",
+    "A-MPC (LTV)": "ampc_ltv",
+}
+"""Dropdown label → scenario ``controller``."""
+MPC_CONTROLLERS = ("mpc", "ampc", "ampc_ltv")
+assert set(CONTROLLER_LABELS.values()) == set(CONTROLLERS)
+
+LOG_MIN, LOG_MAX, LOG_STEP = -4.0, 3.0, 0.1
+"""Weight sliders move log₁₀ of the weight; a Q (or MPC output) weight at LOG_MIN is 0."""
+
+BODY_ANGLE = {"birotor": "theta1", "birotor_appendage": "theta1", "quadrotor": "theta",
+              "quadrotor_appendage": "theta"}
+"""The body angle a new session starts tilted in (the thesis' test cases)."""
+
+EXPORT_FORMAT = "appendage-workbench/session-1"
+
+
+@dataclass(frozen=True)
+class FieldRange:
+    """The allowed range of one control, in the unit the control shows."""
+
+    low: float
+    high: float
+    unit: str = ""
+    integer: bool = False
+
+    def describe(self) -> str:
+        unit = f" {self.unit}" if self.unit else ""
+        return f"[{self.low:g}, {self.high:g}]{unit}"
+
+
+DURATION = FieldRange(1.0, 60.0, "s")
+TAU_MAX = FieldRange(0.05, 50.0, "N·m")
+TAU_RATE_MAX = FieldRange(0.1, 500.0, "N·m/s")
+NP = FieldRange(2, 150, "steps", integer=True)
+NC = FieldRange(1, 50, "steps", integer=True)
+REFERENCE = FieldRange(-5.0, 5.0, "m")
+WEIGHT_LOG = FieldRange(LOG_MIN, LOG_MAX, "log₁₀")
+SPEED = FieldRange(0.1, 4.0, "×")
+
+
+def angle_range(state: str) -> FieldRange:
+    """Initial-angle range (degrees) within which every model still means something."""
+    if state == "theta2":
+        return FieldRange(30.0, 150.0, "deg")  # absolute rod angle; hangs down at 90°
+    if state in ("phi_a", "theta_a"):
+        return FieldRange(-55.0, 55.0, "deg")
+    if state == "psi":
+        return FieldRange(-90.0, 90.0, "deg")
+    return FieldRange(-60.0, 60.0, "deg")
+
+
+def check_number(field_name: str, value: Any, rng: FieldRange) -> tuple[float, str | None]:
+    """``value`` clipped to ``rng`` and the warning to show, if any.
+
+    Raises
+    ------
+    ConfigError
+        If ``value`` is not a finite number.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(field_name, f"must be a number in {rng.describe()}, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ConfigError(field_name, f"must be a finite number in {rng.describe()}, got {v}")
+    clipped = min(max(v, rng.low), rng.high)
+    if rng.integer:
+        clipped = float(round(clipped))
+    if clipped != v:
+        return clipped, (f"{field_name}: {v:g} is outside the allowed range {rng.describe()}; "
+                         f"using {clipped:g}")
+    return v, None
+
+
+def angle_states(model_name: str) -> tuple[str, ...]:
+    """Angles (not rates) of a model: the initial-angle controls."""
+    spec = models.SPECS[model_name]
+    return tuple(n for n in spec.angle_states)
+
+
+def position_states(model_name: str) -> tuple[str, ...]:
+    """Positions of a model: the reference-step controls."""
+    return tuple(n for n in models.SPECS[model_name].state_names if n in ("x", "y", "z"))
+
+
+def default_weights(model_name: str, controller: str) -> tuple[list[float], list[float]]:
+    """The weights the engine uses when a scenario gives none: the thesis' LQR weights, or
+    the MPC output/input weights of Tables 6.4/6.7 for the MPC controllers."""
+    if controller in MPC_CONTROLLERS:
+        try:
+            from controllers.mpc import THESIS_MPC
+        except ImportError:
+            pass
+        else:
+            table = THESIS_MPC[model_name]
+            return list(table["output_weights"]), list(table["input_weights"])
+    q, r = defaults.LQR_WEIGHTS[model_name]
+    return list(q), list(r)
+
+
+def default_horizons(model_name: str) -> tuple[int, int]:
+    """(Np, Nc) of the thesis' MPC tuning, or (30, 5) while MPC is not installed."""
+    try:
+        from controllers.mpc import THESIS_MPC
+    except ImportError:
+        return 30, 5
+    table = THESIS_MPC[model_name]
+    return int(table["Np"]), int(table["Nc"])
+
+
+def to_log(weight: float) -> float:
+    """Slider position of a weight (0 → LOG_MIN)."""
+    if weight <= 0:
+        return LOG_MIN
+    return min(max(math.log10(weight), LOG_MIN), LOG_MAX)
+
+
+def from_log(position: float, *, zero_at_min: bool) -> float:
+    """Weight at a slider position; rounded so that files show 0.01, not 0.010000000000000002."""
+    if zero_at_min and position <= LOG_MIN + 1e-9:
+        return 0.0
+    return float(f"{10.0 ** position:.4g}")
+
+
+def default_scenario(model_name: str = "birotor_appendage") -> dict[str, Any]:
+    """A new browser's scenario: Table 6.1's test case — tilted 5°, unit step in x."""
+    return {"model": model_name, "preset": "thesis", "controller": "lqr", "duration": 10.0,
+            "initial": {BODY_ANGLE[model_name]: 5.0}, "reference": {"x": 1.0}}
+
+
+def _model_keys(model_name: str) -> set[str]:
+    spec = models.SPECS[model_name]
+    return set(spec.default_params("thesis")) | set(spec.extra_params)
+
+
+def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
+    """``scenario`` moved onto another vehicle: what applies is kept (controller, preset,
+    duration, initial values and references by state name, weights by state/input name,
+    limits the vehicle has, horizons); the rest takes the vehicle's defaults."""
+    src = copy.deepcopy(dict(scenario))
+    spec = models.SPECS[model_name]
+    out = {k: v for k, v in src.items()
+           if k not in ("model", "weights", "initial", "reference", "limits", "params")}
+    out["model"] = model_name
+    for table in ("initial", "reference"):
+        values = {k: v for k, v in src.get(table, {}).items() if k in spec.state_names}
+        if values:
+            out[table] = values
+    old_model = src.get("model", model_name)
+    w = src.get("weights", {})
+    if "Q" in w or "R" in w:
+        old_spec = models.SPECS[old_model]
+        controller = src.get("controller", "lqr")
+        q_new, r_new = default_weights(model_name, controller)
+        q_old, r_old = default_weights(old_model, controller)
+        q_src = dict(zip(old_spec.state_names, w.get("Q", q_old)))
+        r_src = dict(zip(old_spec.input_names, w.get("R", r_old)))
+        out["weights"] = {
+            "Q": [q_src.get(n, d) for n, d in zip(spec.state_names, q_new)],
+            "R": [r_src.get(n, d) for n, d in zip(spec.input_names, r_new)],
+        }
+    else:
+        out["weights"] = {}
+    for key in ("bryson", "scaling"):
+        if key in w:
+            out["weights"][key] = w[key]
+    if not out["weights"]:
+        del out["weights"]
+    limits = {}
+    for key, value in src.get("limits", {}).items():
+        if key in ("tau_max", "tau_rate_max"):
+            if spec.appendage_inputs:
+                limits[key] = value
+        elif key.rpartition("_")[0] in spec.input_names or key in spec.input_names:
+            limits[key] = value
+    if limits:
+        out["limits"] = limits
+    params = {k: v for k, v in src.get("params", {}).items() if k in _model_keys(model_name)}
+    if params:
+        out["params"] = params
+    return out
+
+
+def partner_model(model_name: str) -> str:
+    """The vehicle a model is compared with: conventional ↔ with appendage."""
+    for app, conv in models.CONVENTIONAL_OF.items():
+        if model_name == app:
+            return conv
+        if model_name == conv:
+            return app
+    raise ConfigError("model", f"no comparison vehicle for {model_name}")
+
+
+def has_appendage(model_name: str) -> bool:
+    return bool(models.SPECS[model_name].appendage_states)
+
+
+@dataclass
+class Settings:
+    """One browser's settings.
+
+    Attributes
+    ----------
+    scenario : dict
+        Plain scenario data, exactly what :meth:`Scenario.from_dict` and ``workbench run``
+        take; it may hold keys no control shows (from a preset file), which are kept.
+    compare : bool
+        Also fly the comparison vehicle (conventional ↔ appendage) and overlay it.
+    signals : list of str or None
+        Plotted states/inputs; None: positions, angles and inputs.
+    speed : float
+        Playback speed factor.
+    planner : dict
+        ``map``, ``seed``, ``start``/``goal`` (None: the map's), ``runs``, ``angles_deg``.
+    """
+
+    scenario: dict[str, Any] = field(default_factory=default_scenario)
+    compare: bool = False
+    signals: list[str] | None = None
+    speed: float = 1.0
+    planner: dict[str, Any] = field(default_factory=lambda: {
+        "map": "thesis", "seed": 0, "start": None, "goal": None, "runs": 2,
+        "angles_deg": [0.0, 30.0, 60.0]})
+
+    # -- reading ---------------------------------------------------------------------
+    @property
+    def model(self) -> str:
+        return self.scenario.get("model", "birotor_appendage")
+
+    @property
+    def controller(self) -> str:
+        return self.scenario.get("controller", "lqr")
+
+    def weights(self) -> tuple[list[float], list[float]]:
+        """(Q, R) diagonals the sliders show: the scenario's, Bryson's rule, or defaults."""
+        w = self.scenario.get("weights", {})
+        q_def, r_def = default_weights(self.model, self.controller)
+        if w.get("bryson") and "Q" not in w:
+            from controllers.weights import bryson
+
+            Q, R = bryson(models.get(self.model, self.scenario.get("preset", "thesis")))
+            return [float(v) for v in Q.diagonal()], [float(v) for v in R.diagonal()]
+        return list(w.get("Q", q_def)), list(w.get("R", r_def))
+
+    def horizons(self) -> tuple[int, int]:
+        np_def, nc_def = default_horizons(self.model)
+        mpc = self.scenario.get("mpc", {})
+        return int(mpc.get("Np", np_def)), int(mpc.get("Nc", nc_def))
+
+    def extras(self) -> list[str]:
+        """Scenario settings no control shows (kept, run and exported as they are)."""
+        s = self.scenario
+        out = [f"{k} = {s[k]!r}" for k in ("plant", "sample_time", "output_dt", "name")
+               if k in s]
+        for table in ("params", "lqr"):
+            out += [f"{table}.{k} = {v!r}" for k, v in s.get(table, {}).items()]
+        out += [f"weights.{k} = {v!r}" for k, v in s.get("weights", {}).items()
+                if k in ("bryson", "scaling")]
+        out += [f"mpc.{k} = {v!r}" for k, v in s.get("mpc", {}).items() if k not in ("Np", "Nc")]
+        shown = set(angle_states(self.model)) | set(position_states(self.model))
+        for table in ("initial", "reference"):
+            out += [f"{table}.{k} = {v!r}" for k, v in s.get(table, {}).items()
+                    if k not in shown]
+        return out
+
+    def scenario_copy(self) -> dict[str, Any]:
+        return copy.deepcopy(self.scenario)
+
+    def partner_scenario(self) -> dict[str, Any]:
+        """The same scenario and weights on the comparison vehicle."""
+        return transfer(self.scenario, partner_model(self.model))
+
+    # -- writing (each returns a warning to show, or None) -----------------------------
+    def set_model(self, model_name: str) -> str | None:
+        if model_name not in models.NAMES:
+            raise ConfigError("model", f"{model_name!r} is not one of {', '.join(models.NAMES)}")
+        if model_name != self.model:
+            self.scenario = transfer(self.scenario, model_name)
+            self.reset_weights()  # weights mean something else on another vehicle
+            body = BODY_ANGLE[model_name]
+            if not self.scenario.get("initial"):
+                self.scenario["initial"] = {body: 5.0}
+            self.signals = None
+        return None
+
+    def set_choice(self, key: str, value: str) -> str | None:
+        allowed = {"preset": models.PRESETS, "controller": CONTROLLERS}[key]
+        if value not in allowed:
+            raise ConfigError(key, f"{value!r} is not one of {', '.join(allowed)}")
+        warning = None
+        if key == "controller":
+            if value not in MPC_CONTROLLERS:
+                self.scenario.get("limits", {}).pop("tau_rate_max", None)
+            family = (self.controller in MPC_CONTROLLERS, value in MPC_CONTROLLERS)
+            if family[0] != family[1] and "Q" in self.scenario.get("weights", {}):
+                self.reset_weights()  # LQR weights and MPC (scaled output) weights differ
+                warning = (f"weights reset to the {'MPC' if family[1] else 'LQR'} defaults: "
+                           "the two controller families weigh differently scaled variables")
+        self.scenario[key] = value
+        return warning
+
+    def set_weight(self, matrix: str, name: str, position: float) -> tuple[float, str | None]:
+        """Set one weight from its log₁₀ slider position; returns the position used."""
+        names = (models.SPECS[self.model].state_names if matrix == "Q"
+                 else models.SPECS[self.model].input_names)
+        if name not in names:
+            raise ConfigError(f"weights.{matrix}", f"unknown entry {name!r}; entries are "
+                              f"{', '.join(names)}")
+        pos, warning = check_number(f"weights.{matrix}[{name}]", position, WEIGHT_LOG)
+        q, r = self.weights()
+        values = q if matrix == "Q" else r
+        values[names.index(name)] = from_log(pos, zero_at_min=matrix == "Q")
+        w = self.scenario.setdefault("weights", {})
+        w.pop("bryson", None)
+        w["Q"], w["R"] = q, r
+        return pos, warning
+
+    def reset_weights(self) -> None:
+        w = self.scenario.get("weights", {})
+        for key in ("Q", "R", "bryson"):
+            w.pop(key, None)
+        if not w:
+            self.scenario.pop("weights", None)
+
+    def set_value(self, key: str, value: Any, rng: FieldRange) -> tuple[float, str | None]:
+        """A number at a dotted scenario key (``duration``, ``initial.theta1``,
+        ``reference.x``, ``limits.tau_max``, ``mpc.Np`` …), clipped to ``rng``."""
+        v, warning = check_number(key, value, rng)
+        table, _, name = key.rpartition(".")
+        if key == "mpc.Nc":
+            np_ = self.horizons()[0]
+            if v > np_:
+                v, warning = float(np_), f"mpc.Nc: must not exceed Np = {np_}; using {np_}"
+        target = self.scenario.setdefault(table, {}) if table else self.scenario
+        target[name] = int(v) if rng.integer else v
+        if key == "mpc.Np" and self.horizons()[1] > v:
+            self.scenario["mpc"]["Nc"] = int(v)
+        return v, warning
+
+    def clear_value(self, key: str) -> None:
+        table, _, name = key.rpartition(".")
+        target = self.scenario.get(table, {}) if table else self.scenario
+        target.pop(name, None)
+        if table and not target:
+            self.scenario.pop(table, None)
+
+    def load_scenario(self, data: Mapping[str, Any], *, preset: str | None = None) -> None:
+        """Replace the scenario by ``data`` (checked first; unchanged on error)."""
+        data = copy.deepcopy(dict(data))
+        if preset is not None and "preset" not in data:
+            data["preset"] = preset
+        Scenario.from_dict(copy.deepcopy(data))  # raises ConfigError naming the field
+        self.scenario = data
+        self.signals = None
+
+    # -- files -------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return {"scenario": self.scenario_copy(), "view": {"compare": self.compare,
+                                                            "signals": self.signals,
+                                                            "speed": self.speed},
+                "planner": copy.deepcopy(self.planner)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Settings":
+        """Settings from :meth:`to_dict` output, an exported session, a result JSON (its
+        ``scenario``) or bare scenario keys; checked, raises ConfigError naming the field."""
+        if not isinstance(data, Mapping):
+            raise ConfigError("settings", "must be a JSON object")
+        if "scenario" in data and "model" not in data:
+            scenario = data["scenario"]
+        else:
+            scenario = {k: v for k, v in data.items() if k not in ("format", "view", "planner",
+                                                                   "result", "compare_result")}
+        out = cls()
+        out.load_scenario(scenario)
+        view = data.get("view", {}) if isinstance(data.get("view"), Mapping) else {}
+        out.compare = bool(view.get("compare", False))
+        signals = view.get("signals")
+        out.signals = [str(s) for s in signals] if isinstance(signals, list) else None
+        if "speed" in view:
+            out.speed = check_number("view.speed", view["speed"], SPEED)[0]
+        if isinstance(data.get("planner"), Mapping):
+            out.planner.update({k: v for k, v in data["planner"].items() if k in out.planner})
+        return out

@@ -1,0 +1,77 @@
+"""``workbench serve``: the browser workbench on a local viser server.
+
+Binds 127.0.0.1 unless ``--host`` says otherwise; prints the URL; when the port is taken,
+viser moves to the next free one and this says which.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from models import ConfigError
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8080
+
+
+def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool = False
+          ) -> tuple[Any, Any]:
+    """Start a viser server with the workbench on it; returns ``(server, app)``.
+
+    Parameters
+    ----------
+    host : str
+        Interface to bind; ``0.0.0.0`` shares the workbench on the network.
+    port : int
+        Preferred port (0: any free one); a busy port is replaced by the next free one,
+        read back with ``server.get_port()``.
+    """
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ConfigError("--port", f"must be a whole number in [0, 65535], got {port!r}")
+    if not isinstance(host, str) or not host:
+        raise ConfigError("--host", "must be a host name or address, e.g. 127.0.0.1")
+    import viser
+
+    from .gui import WorkbenchApp
+
+    try:
+        server = viser.ViserServer(host=host, port=port, label="appendage workbench",
+                                   verbose=verbose)
+    except OSError as exc:
+        raise ConfigError("--host", f"cannot listen on {host}:{port}: {exc.strerror or exc}"
+                          ) from None
+    return server, WorkbenchApp(server)
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    server, app = start(host=args.host, port=args.port)
+    port = server.get_port()
+    if args.port not in (0, port):
+        print(f"port {args.port} is busy; using port {port} instead", file=sys.stderr)
+    shown = "127.0.0.1" if args.host in ("0.0.0.0", "") else args.host
+    scope = ("only this machine can connect" if args.host in ("127.0.0.1", "localhost", "::1")
+             else "other machines on the network can connect")
+    print(f"appendage workbench: http://{shown}:{port}  (bound to {args.host}: {scope}; "
+          "Ctrl-C stops)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.stop()
+        server.stop()
+    return 0
+
+
+def add_serve_parser(subparsers: Any) -> None:
+    """Add ``workbench serve [--host 127.0.0.1] [--port 8080]``."""
+    p = subparsers.add_parser("serve", help="start the browser workbench (viser)")
+    p.add_argument("--host", default=DEFAULT_HOST,
+                   help="interface to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT,
+                   help="port (default 8080; a busy port moves to the next free one)")
+    p.set_defaults(func=_cmd_serve)
