@@ -129,6 +129,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # e.g. piped into head
+        return 0
     except Exception as exc:  # last line of defence: one line, not a traceback
         if args.debug:
             raise

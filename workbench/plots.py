@@ -40,9 +40,9 @@ def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
     rows = max(1, math.ceil(len(signals) / columns))
     titles = []
     for kind, n in signals:
-        angle = any(kind == "state" and n in r.model.state_names and r.model.is_angle(n)
-                    for r in results)
-        titles.append(f"{n} ({'deg' if angle else _unit(kind, n)})")
+        model = next(r.model for r in results
+                     if n in (r.model.state_names if kind == "state" else r.model.input_names))
+        titles.append(f"{n} ({_unit(model, kind, n)})")
     fig = make_subplots(rows=rows, cols=columns, subplot_titles=titles, shared_xaxes=True,
                         vertical_spacing=min(0.08, 0.5 / rows))
     for j, (r, lab) in enumerate(zip(results, labels)):
@@ -63,7 +63,12 @@ def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
     return fig
 
 
-def _unit(kind: str, name: str) -> str:
+def _unit(model, kind: str, name: str) -> str:
+    """Display unit: angles in degrees, everything else SI."""
     if kind == "input":
         return "N" if name in ("F1", "F2", "U1") else "N·m"
-    return "m"
+    if name in model.spec.rate_states:
+        return "deg/s"
+    if model.is_angle(name):
+        return "deg"
+    return "m/s" if name.endswith("_dot") or name in ("vx", "vy", "vz") else "m"
