@@ -13,6 +13,11 @@ from pathlib import Path
 from typing import Sequence
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # python-control imports matplotlib
+# The engine's matrices are small (≤ 30×30, sparse QPs): BLAS threads only add contention
+# (measured: 25× slower A-MPC steps on a loaded 2-core machine). Parallel work uses
+# processes instead. Set before numpy is imported; an explicit user setting wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
