@@ -12,7 +12,6 @@ import json
 import math
 import threading
 import time
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -257,7 +256,7 @@ def test_mpc_controller_runs_or_says_why(session):
 
 
 def test_planner_graph_start_goal_and_flight(session):
-    planner = pytest.importorskip("workbench.planning")
+    pytest.importorskip("workbench.planning")
     session.planner_request("graph")
     assert session.wait_idle(30)
     ps = session.planner
@@ -290,9 +289,12 @@ def test_playback_moves_the_vehicle(session):
     session.tick(0.5)
     session.tick(0.5)
     assert session.playback.time == pytest.approx(1.0)
-    session.seek(1e6)
-    assert session.playback.time == pytest.approx(session.duration())
     session.panels.play.value = True  # click: pause
+    assert not session.playback.playing and session.panels.play.label == "Play"
+    session.panels.play.value = True  # click: play
+    assert session.playback.playing
+    session.seek(1e6)  # scrubbing clamps to the run and pauses
+    assert session.playback.time == pytest.approx(session.duration())
     assert not session.playback.playing
 
 

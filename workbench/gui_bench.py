@@ -9,7 +9,8 @@ the new plotly figure handed to viser (metrics table included), debounce include
 Figures
 -------
 ``gui_latency_ms.lqr``
-    Worst model's median, LQR, 10 s run (goal ≤ 150 ms); per model ``gui_latency_ms.lqr.<model>``.
+    Worst model's median, LQR, 10 s run of the default scenario (θ(0) = 5°, 1 m step in x,
+    thesis weights; goal ≤ 150 ms); per model ``gui_latency_ms.lqr.<model>``.
 ``gui_latency_ms.ampc``
     Median for a 10 s A-MPC run of the appendage bi-rotor (goal ≤ 1.5 s).
 ``gui_sessions_sustained``
@@ -123,6 +124,19 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
                 log(f"LQR, {model:<20} change → figure sent: median {med:6.1f} ms, "
                     f"p95 {_p95(lat):6.1f} ms ({len(lat)} changes; goal ≤ {GOAL_LQR_MS:.0f})")
         out["gui_latency_ms.lqr"] = worst
+        # The thesis' Q2 weights leave the pendulum unweighted: a stiff loop that LSODA
+        # integrates slowly. With 0.1 on it (the engine bench's choice) for comparison:
+        q2 = [1, 1, 1, 1, 1, 1, 0.1, 0.1, 1, 1, 1, 1, 1, 1, 0.1, 0.1]
+        weights = {"Q": q2, "R": [1] * 4 + [0.01] * 2}
+        (s,) = _sessions(server, 1, "quadrotor_appendage", weights=weights)
+        try:
+            lat = _latencies(s, changes)
+        finally:
+            s.close()
+        out["gui_latency_ms.lqr.quadrotor_appendage_weighted"] = statistics.median(lat)
+        if log:
+            log(f"LQR, quadrotor_appendage with the pendulum weighted 0.1: median "
+                f"{statistics.median(lat):6.1f} ms")
 
         (s,) = _sessions(server, 1, "birotor_appendage", controller="ampc", duration=10.0)
         try:

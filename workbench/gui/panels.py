@@ -479,11 +479,12 @@ class Panels:
 
         def mutate(s: st.Settings) -> str | None:
             p = dict(s.planner)
+            warning = None
             for key, v in values.items():
-                if key == "seed" or key == "runs":
-                    v, _ = st.check_number(key, v, st.FieldRange(0 if key == "seed" else 1,
-                                                                 10_000 if key == "seed" else 1000,
-                                                                 integer=True))
+                if key in ("seed", "runs"):
+                    rng = (st.FieldRange(0, 10_000, integer=True) if key == "seed"
+                           else st.FieldRange(1, 1000, integer=True))
+                    v, warning = st.check_number(f"planner.{key}", v, rng)
                     v = int(v)
                 elif key == "angles_deg":
                     try:
@@ -501,7 +502,7 @@ class Panels:
                 if p.get("start") is not None or p.get("goal") is not None:
                     omap.with_points(start=p.get("start"), goal=p.get("goal"))  # checks both
             s.planner = p
-            return None
+            return warning
         if self.s.change(mutate, rerun=False) and plan:
             self.s.planner_request("graph")
 

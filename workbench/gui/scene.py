@@ -102,7 +102,8 @@ def appendage_mesh(model_name: str) -> trimesh.Trimesh | None:
     length = p["l"]
     rod = _colored(trimesh.creation.cylinder(radius=0.008, segment=[(0, 0, 0), (0, 0, -length)]),
                    ROD)
-    mass = _colored(trimesh.creation.icosphere(subdivisions=2, radius=0.035 * (p["m"] / 0.75) ** (1 / 3)),
+    radius = 0.035 * (p["m"] / 0.75) ** (1 / 3)  # sphere volume follows the mass
+    mass = _colored(trimesh.creation.icosphere(subdivisions=2, radius=radius),
                     MASS).apply_translation((0, 0, -length))
     hinge = _colored(trimesh.creation.icosphere(subdivisions=1, radius=0.015), ARM)
     return trimesh.util.concatenate([rod, mass, hinge])

@@ -34,7 +34,7 @@ import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -372,9 +372,11 @@ class Session:
             before = copy.deepcopy(self.settings)
             try:
                 warning = mutate(self.settings)
-            except ConfigError as exc:
-                self.settings = before  # a bad value never costs the user their settings
-                self.show_message(f"{exc.field}: {exc.message}", level="error")
+            except Exception as exc:  # a bad value never costs the user their settings
+                self.settings = before
+                if not isinstance(exc, (ConfigError, ImportError)):
+                    traceback.print_exception(exc, file=sys.stderr)
+                self.show_message(describe_error(exc), level="error")
                 self.panels.sync()
                 return False
             if self.settings.model != before.model or rebuild:
@@ -508,9 +510,12 @@ class Session:
             self.lock.release()
 
     def seek(self, t: float) -> None:
+        """Show the run at ``t`` s; scrubbing pauses playback."""
         with self.lock:
             self.playback.time = min(max(float(t), 0.0), self.duration())
+            self.playback.playing = False
             self.show_frame()
+            self.panels.sync_playback()
 
     def set_playing(self, playing: bool) -> None:
         with self.lock:
@@ -593,18 +598,20 @@ class Session:
 
     def restore(self, settings: Settings, *, result: engine.Result | None = None,
                 partner: engine.Result | None = None) -> None:
-        """Adopt settings (and results): controls follow; without a result, re-run."""
+        """Adopt settings (and results): controls follow; re-run unless the result is
+        of exactly these settings."""
         with self.lock:
             self.settings = settings
             self.panels.rebuild()
             self._remember()
+            current = result is not None and _same_scenario(settings.scenario, result)
             if result is not None:
                 self.result, self.partner, self.failed = result, partner, None
                 self.panels.show_results()
                 self.view.set_runs(self.tracks())
                 self.playback.time = 0.0
                 self.show_frame()
-        if result is None:
+        if not current:
             self.request_run()
 
     def download(self, filename: str, content: str) -> None:
@@ -719,6 +726,15 @@ class _Quiet:
     def __exit__(self, *exc: Any) -> None:
         self.session._quiet -= 1
         self.session.lock.release()
+
+
+def _same_scenario(scenario: Mapping[str, Any], result: engine.Result) -> bool:
+    """Whether ``result`` is the run of ``scenario`` (both normalised by Scenario)."""
+    try:
+        return Scenario.from_dict(copy.deepcopy(dict(scenario))).to_dict() == \
+            result.scenario.to_dict()
+    except ConfigError:
+        return False
 
 
 def _vehicle_label(result: engine.Result) -> str:
