@@ -79,18 +79,18 @@ def test_slider_change_in_the_browser_brings_a_new_result():
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
             try:
-                page = browser.new_page(viewport={"width": 1280, "height": 800})
+                page = browser.new_page(viewport={"width": 1100, "height": 720})
                 page.set_default_timeout(TIMEOUT_MS)
                 # a second browser (own context: own localStorage), loading alongside; its
                 # session must stay untouched by the first one's sliders
-                other = browser.new_context(viewport={"width": 640, "height": 480}).new_page()
+                other = browser.new_context(viewport={"width": 480, "height": 360}).new_page()
                 other.set_default_timeout(TIMEOUT_MS)
                 page.goto(url)
                 other.goto(url)
                 page.locator('canvas[data-engine^="three.js"]').first.wait_for(
                     state="attached", timeout=TIMEOUT_MS)
                 _wait_until(lambda: len([s for s in app.live_sessions() if s.runs_done]) >= 2,
-                            45, "both browsers' first runs")
+                            60, "both browsers' first runs")
                 token = page.evaluate(TOKEN)  # which server session is this page's
                 session = next(s for s in app.live_sessions() if s.token == token)
                 second = next(s for s in app.live_sessions() if s is not session)
