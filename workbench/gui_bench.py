@@ -20,8 +20,10 @@ Figures
 
 from __future__ import annotations
 
+import contextlib
 import os
 import statistics
+import sys
 import time
 from typing import Callable
 
@@ -107,7 +109,8 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
     import viser
 
     out: dict[str, float] = {}
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner; `bench --json` owns stdout
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         changes = 4 if quick else 10
         worst = 0.0
@@ -160,5 +163,6 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
             log(f"sessions sustained (each re-running LQR once a second, p95 ≤ "
                 f"{GOAL_LQR_MS:.0f} ms): {n}")
     finally:
-        server.stop()
+        with contextlib.redirect_stdout(sys.stderr):
+            server.stop()
     return out

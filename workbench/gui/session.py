@@ -44,7 +44,7 @@ from models import ConfigError
 
 from .. import engine
 from ..scenario import Scenario
-from .settings import EXPORT_FORMAT, Settings
+from .settings import EXPORT_FORMAT, Settings, partner_model, transfer
 
 Job = Callable[[threading.Event], Any]
 Deliver = Callable[[Any], None]
@@ -405,15 +405,17 @@ class Session:
         """Re-run the engine on the current settings (newest request wins)."""
         with self.lock:
             main = self.settings.scenario_copy()
-            partner = self.settings.partner_scenario() if self.settings.compare else None
+            compare = self.settings.compare
             notice, self._notice = self._notice, ("", "info")
+        partner = (lambda: transfer(main, partner_model(main["model"]))) if compare else None
         changed_at = time.perf_counter()
         self.worker.submit("run", lambda cancel: self._compute(main, partner, cancel,
                                                                changed_at, notice),
                            self._deliver_run)
 
-    def _compute(self, main: dict, partner: dict | None, cancel: threading.Event,
-                 changed_at: float, notice: tuple[str, str] = ("", "info")) -> RunOutcome:
+    def _compute(self, main: dict, partner: Callable[[], dict] | None,
+                 cancel: threading.Event, changed_at: float,
+                 notice: tuple[str, str] = ("", "info")) -> RunOutcome:
         scn = Scenario.from_dict(main)
         share = 0.5 if partner is not None else 1.0
         progress = self.panels.progress_reporter(scale=share)
@@ -422,7 +424,8 @@ class Session:
         if partner is not None and not cancel.is_set():
             try:
                 progress = self.panels.progress_reporter(scale=share, offset=share)
-                other = engine.run(Scenario.from_dict(partner), cancel=cancel, progress=progress)
+                other = engine.run(Scenario.from_dict(partner()), cancel=cancel,
+                                   progress=progress)
             except (ConfigError, ImportError) as exc:
                 error = describe_error(exc)
         return RunOutcome(result, other, error, changed_at, notice)
@@ -480,7 +483,7 @@ class Session:
         from .scene import track_from_result
 
         out = []
-        for r, partner in ((self.failed or self.result, False), (self.partner, True)):
+        for r, partner in ((self.result or self.failed, False), (self.partner, True)):
             if r is not None:
                 out.append((track_from_result(r), _vehicle_label(r), partner))
         return out
@@ -562,8 +565,13 @@ class Session:
         return out
 
     def export_json(self) -> str:
-        return json.dumps(_finite(self.export_dict()), indent=1, default=_json_default,
-                          allow_nan=False)
+        """:meth:`export_dict` as JSON. Results carry null for non-finite samples; a
+        scenario limit of ±inf is written as ±Infinity, which ``workbench run`` reads."""
+        data = self.export_dict()
+        for key in ("result", "compare_result"):
+            if key in data:
+                data[key] = _finite(data[key])
+        return json.dumps(data, indent=1, default=_json_default)
 
     def export_toml(self) -> str:
         with self.lock:
