@@ -53,8 +53,6 @@ PLOT_DATA = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
     .map(gd => JSON.stringify((gd.data || []).map(d => d.y))).join('|')"""
 
 
-TOKEN = """() => Object.entries(localStorage)
-    .filter(([k, v]) => k.endsWith('workbench.token')).map(([k, v]) => v)[0]"""
 METRICS = """() => Array.from(document.querySelectorAll('table'))
     .filter(t => t.textContent.includes('overshoot')).map(t => t.textContent).join('|')"""
 
@@ -69,6 +67,8 @@ def _wait_until(predicate, timeout_s: float, what: str) -> None:
 
 def test_slider_change_in_the_browser_brings_a_new_result():
     sync_playwright = _require_browser()
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     from workbench.server import start
 
     server, app = start(host="127.0.0.1", port=0)
@@ -86,18 +86,23 @@ def test_slider_change_in_the_browser_brings_a_new_result():
                 other = browser.new_context(viewport={"width": 480, "height": 360}).new_page()
                 other.set_default_timeout(TIMEOUT_MS)
                 page.goto(url)
+                _wait_until(lambda: app.live_sessions(), 60, "the first browser's session")
+                (session,) = app.live_sessions()
                 other.goto(url)
                 page.locator('canvas[data-engine^="three.js"]').first.wait_for(
                     state="attached", timeout=TIMEOUT_MS)
                 _wait_until(lambda: len([s for s in app.live_sessions() if s.runs_done]) >= 2,
                             60, "both browsers' first runs")
-                token = page.evaluate(TOKEN)  # which server session is this page's
-                session = next(s for s in app.live_sessions() if s.token == token)
                 second = next(s for s in app.live_sessions() if s is not session)
-                # Pause playback: software WebGL redraws every animated frame, and these
-                # machines have two cores for the browsers, the server and the test.
-                page.get_by_role("button", name="Pause").dispatch_event("click")
-                _wait_until(lambda: not session.playback.playing, 30, "the Pause button")
+                # Pause playback (each run plays once): software WebGL redraws every
+                # animated frame, and two cores serve the browsers, the server and the test.
+                if session.playback.playing:
+                    try:
+                        page.get_by_role("button", name="Pause").dispatch_event("click",
+                                                                                timeout=5000)
+                    except PlaywrightTimeout:
+                        pass  # it has finished playing meanwhile
+                _wait_until(lambda: not session.playback.playing, 30, "playback to stop")
                 page.wait_for_function(f"() => ({PLOT_DATA})().length > 10",
                                        timeout=TIMEOUT_MS)
                 page.wait_for_function(f"() => ({METRICS})().length > 0", timeout=TIMEOUT_MS)

@@ -69,6 +69,7 @@ def test_weight_slider_reruns_engine_with_new_weight(session):
     assert r is not first and session.runs_done == runs + 1, session.message
     assert r.Q[0, 0] == pytest.approx(10 ** -0.5, rel=1e-3)
     assert session.settings.scenario["weights"]["Q"][0] == pytest.approx(0.3162)
+    assert session.panels.weights_note.content.startswith("Q = diag(0.3162, 1, 1, 0,")
     # the same engine the CLI runs, with the new weights
     assert session.panels.plot.updates == plots + 1
     assert not np.allclose(np.array(session.panels.plot.figure.data[0]["y"]), y_before)
@@ -289,6 +290,11 @@ def test_playback_moves_the_vehicle(session):
     session.tick(0.5)
     session.tick(0.5)
     assert session.playback.time == pytest.approx(1.0)
+    session.tick(1e3)  # past the end: stops there, Play replays from the start
+    assert session.playback.time == pytest.approx(session.duration())
+    assert not session.playback.playing and session.panels.play.label == "Play"
+    session.panels.play.value = True
+    assert session.playback.playing and session.playback.time == 0.0
     session.panels.play.value = True  # click: pause
     assert not session.playback.playing and session.panels.play.label == "Play"
     session.panels.play.value = True  # click: play

@@ -523,13 +523,6 @@ class Panels:
             for name, value in zip(models.SPECS[s.model].input_names, r):
                 if name in self.r:
                     _set(self.r[name], round(st.to_log(value), 2))
-            w = scn.get("weights", {})
-            source = ("from the scenario" if "Q" in w else "Bryson's rule" if w.get("bryson")
-                      else "thesis MPC tuning (Table 6.4/6.7)"
-                      if s.controller in st.MPC_CONTROLLERS else "thesis LQR weights (6.3)/(6.6)")
-            self.weights_note.content = (f"Q = diag({', '.join(f'{v:g}' for v in q)})  \n"
-                                         f"R = diag({', '.join(f'{v:g}' for v in r)})  \n"
-                                         f"*{source}*")
             limits = scn.get("limits", {})
             app = st.has_appendage(s.model)
             mpc = s.controller in st.MPC_CONTROLLERS
@@ -555,9 +548,6 @@ class Panels:
             chosen = s.signals or default_signals(self._plotted_models())
             for name, h in self.signal_boxes.items():
                 _set(h, name in chosen)
-            extras = s.extras()
-            self.extras.content = ("**also set (kept, run and exported):**  \n"
-                                   + "  \n".join(f"`{e}`" for e in extras)) if extras else ""
             p = s.planner
             for name, handle in (("start", self.start), ("goal", self.goal)):
                 point = p.get(name) or self._map_points.get(name)
@@ -566,6 +556,25 @@ class Panels:
             _set(self.map, p["map"])
             _set(self.seed, int(p["seed"]))
             _set(self.mc_runs, int(p["runs"]))
+        self.refresh_notes()
+
+    def refresh_notes(self) -> None:
+        """The weights as numbers and the settings no control shows."""
+        s = self.s.settings
+        q, r = s.weights()
+        w = s.scenario.get("weights", {})
+        source = ("from the scenario" if "Q" in w else "Bryson's rule" if w.get("bryson")
+                  else "thesis MPC tuning (Table 6.4/6.7)"
+                  if s.controller in st.MPC_CONTROLLERS else "thesis LQR weights (6.3)/(6.6)")
+        note = (f"Q = diag({', '.join(f'{v:g}' for v in q)})  \n"
+                f"R = diag({', '.join(f'{v:g}' for v in r)})  \n*{source}*")
+        if self.weights_note.content != note:
+            self.weights_note.content = note
+        extras = s.extras()
+        text = ("**also set (kept, run and exported):**  \n"
+                + "  \n".join(f"`{e}`" for e in extras)) if extras else ""
+        if self.extras.content != text:
+            self.extras.content = text
 
     def sync_planner_points(self, omap: Any) -> None:
         """Show the start and goal the plan used (the map's unless moved)."""

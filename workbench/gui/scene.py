@@ -290,9 +290,13 @@ class VehicleNodes:
             scene.add_mesh_trimesh(f"{name}/joint/mesh", mesh, cast_shadow=False,
                                    receive_shadow=False)
         self._last_bar: list[float] = [THRUST_SCALE] * len(self.bars)
+        self._shown: tuple[Track | None, int] = (None, -1)
 
     def show(self, track: Track, k: int) -> None:
-        """Move the vehicle to sample ``k`` of ``track``."""
+        """Move the vehicle to sample ``k`` of ``track`` (nothing is sent if it is there)."""
+        if self._shown[0] is track and self._shown[1] == k:
+            return
+        self._shown = (track, k)
         self.body.position = tuple(track.body_position[k] + self.offset)
         self.body.wxyz = tuple(track.body_wxyz[k])
         if self.joint is not None and track.joint_position is not None:

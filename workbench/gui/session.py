@@ -267,7 +267,8 @@ class PlannerState:
 class Playback:
     time: float = 0.0
     playing: bool = True
-    loop: bool = True
+    loop: bool = False
+    """Each new run plays once (Play replays it): an idle scene costs the browser nothing."""
 
 
 class Session:
@@ -383,6 +384,8 @@ class Session:
                 self.panels.rebuild()
             elif warning or resync or self.settings.controller != before.controller:
                 self.panels.sync()
+            else:
+                self.panels.refresh_notes()
             if warning:
                 self.show_message(warning, level="warning")
             self._notice = (warning, "warning") if warning else (notice, "info")
@@ -504,11 +507,13 @@ class Session:
             if end <= 0:
                 return
             t = self.playback.time + dt * self.settings.speed
+            finished = False
             if t > end:
-                t = 0.0 if self.playback.loop else end
+                t, finished = (0.0, False) if self.playback.loop else (end, True)
             self.playback.time = t
+            self.playback.playing = not finished
             self.show_frame()
-            self.panels.sync_playback(throttle=True)
+            self.panels.sync_playback(throttle=not finished)
         finally:
             self.lock.release()
 
@@ -522,6 +527,8 @@ class Session:
 
     def set_playing(self, playing: bool) -> None:
         with self.lock:
+            if playing and self.playback.time >= self.duration():
+                self.playback.time = 0.0  # Play at the end replays
             self.playback.playing = playing
             self.panels.sync_playback()
 
