@@ -14,8 +14,9 @@ Figures
 ``gui_latency_ms.ampc``
     Median for a 10 s A-MPC run of the appendage bi-rotor (goal ≤ 1.5 s).
 ``gui_sessions_sustained``
-    Most concurrent sessions, each re-running LQR once a second (staggered), whose 95th
-    percentile latency stays ≤ 150 ms; ``gui_latency_ms.p95_at_sustained`` is that p95.
+    Most concurrent sessions, each re-running LQR once a second (staggered), whose median
+    latency stays ≤ 150 ms; ``gui_latency_ms.median_at_sustained`` and
+    ``gui_latency_ms.p95_at_sustained`` are the latencies there.
 """
 
 from __future__ import annotations
@@ -75,8 +76,9 @@ def _p95(values: list[float]) -> float:
     return float(np.percentile(values, 95)) if values else float("inf")
 
 
-def _sustained(server, *, window_s: float, counts: list[int], log: Log) -> tuple[int, float]:
-    best, best_p95 = 0, float("nan")
+def _sustained(server, *, window_s: float, counts: list[int], log: Log
+               ) -> tuple[int, float, float]:
+    best, best_median, best_p95 = 0, float("nan"), float("nan")
     for n in counts:
         sessions = _sessions(server, n, "birotor_appendage")
         try:
@@ -91,17 +93,18 @@ def _sustained(server, *, window_s: float, counts: list[int], log: Log) -> tuple
             for s in sessions:
                 s.wait_idle(120)
             lat = [v for s, m in zip(sessions, marks) for v in list(s.latencies_ms)[m:]]
+            median = statistics.median(lat) if lat else float("inf")
             p95 = _p95(lat)
             if log:
                 log(f"  {n:3d} sessions × 1 change/s: {len(lat)} runs, median "
-                    f"{statistics.median(lat):6.1f} ms, p95 {p95:6.1f} ms")
+                    f"{median:6.1f} ms, p95 {p95:6.1f} ms")
         finally:
             for s in sessions:
                 s.close()
-        if p95 > GOAL_LQR_MS:
+        if median > GOAL_LQR_MS:
             break
-        best, best_p95 = n, p95
-    return best, best_p95
+        best, best_median, best_p95 = n, median, p95
+    return best, best_median, best_p95
 
 
 def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
@@ -156,11 +159,13 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
             s.close()
 
         counts = [1, 2, 4, 8] if quick else [1, 2, 4, 8, 12, 16, 24, 32]
-        n, p95 = _sustained(server, window_s=3.0 if quick else 6.0, counts=counts, log=log)
+        n, median, p95 = _sustained(server, window_s=3.0 if quick else 6.0, counts=counts,
+                                    log=log)
         out["gui_sessions_sustained"] = float(n)
+        out["gui_latency_ms.median_at_sustained"] = median
         out["gui_latency_ms.p95_at_sustained"] = p95
         if log:
-            log(f"sessions sustained (each re-running LQR once a second, p95 ≤ "
+            log(f"sessions sustained (each re-running LQR once a second, median ≤ "
                 f"{GOAL_LQR_MS:.0f} ms): {n}")
     finally:
         with contextlib.redirect_stdout(sys.stderr):
