@@ -158,7 +158,7 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
         finally:
             s.close()
 
-        counts = [1, 2, 4, 8] if quick else [1, 2, 4, 8, 12, 16, 24, 32]
+        counts = [1, 2, 4, 8] if quick else [1, 2, 3, 4, 6, 8, 12, 16, 24, 32]
         n, median, p95 = _sustained(server, window_s=3.0 if quick else 6.0, counts=counts,
                                     log=log)
         out["gui_sessions_sustained"] = float(n)
