@@ -13,6 +13,7 @@ from .scenario import Scenario
 
 _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weights",
                 "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal"}
+# [mpc] scale = { x = 10.0, … } overrides the scale factors of spec §10 (controllers.weights).
 
 
 def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarray,
@@ -48,8 +49,17 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
         if not model.spec.appendage_inputs:
             raise ConfigError("limits.tau_rate_max", f"{model.name} has no appendage torque")
         kw["tau_rate_max"] = scn.limits["tau_rate_max"]
+    scale = scn.mpc.get("scale", {})
+    if not isinstance(scale, dict):
+        raise ConfigError("mpc.scale", "must be a table of scale factors by state/input name")
+    for name, value in scale.items():
+        if name not in model.state_names and name not in model.input_names:
+            raise ConfigError(f"mpc.scale.{name}", f"unknown state or input for {model.name}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1e6:
+            raise ConfigError(f"mpc.scale.{name}", f"must be a number in (0, 1e6), got {value!r}")
+    dx, du = spans(model, {k: float(v) for k, v in scale.items()})
+    kw["scale"] = (dx, du)
     controller = thesis_mpc(model, **kw)
-    dx, du = spans(model)
     Q = np.diag((out_w / dx) ** 2)
     R = np.diag((in_w / du) ** 2)
     return controller, Q, R

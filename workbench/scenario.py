@@ -48,7 +48,7 @@ _TOP_KEYS = ("name", "description", "model", "preset", "controller", "duration",
              "mpc", "lqr")
 _WEIGHT_KEYS = ("Q", "R", "scaling", "bryson")
 _LQR_KEYS = ("design",)
-_MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal")
+_MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "scale")
 
 
 @dataclass
