@@ -89,6 +89,8 @@ def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
 VALID_RANGES = _Q1_RANGES + (
     ("phi_a", -math.pi / 2 + 1e-3, math.pi / 2 - 1e-3, "the gimbal singularity at ±90° "
      "(enable the joint stop or weight the appendage states, spec E15)"),
+    ("theta_a", -math.pi, math.pi, "the appendage swung over the top "
+     "(enable the joint stop or weight the appendage states, spec E15)"),
 )
 
 

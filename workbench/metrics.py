@@ -33,20 +33,21 @@ def crossings(t: np.ndarray, e: np.ndarray, band: float = 0.0) -> list[float]:
     With ``band`` > 0 only sign changes between excursions beyond ±band count, so that
     numerical ripple around zero at the end of a run is not taken for a crossing.
     """
-    raw = []
-    for a in range(len(e) - 1):
-        if e[a] == 0.0 or e[a] * e[a + 1] < 0.0:
-            if e[a] != e[a + 1]:
-                raw.append(float(t[a] - e[a] * (t[a + 1] - t[a]) / (e[a + 1] - e[a])))
+    t = np.asarray(t, float)
+    e = np.asarray(e, float)
+    a = np.nonzero((e[:-1] == 0.0) | (e[:-1] * e[1:] < 0.0))[0]
+    a = a[e[a] != e[a + 1]]
+    raw = t[a] - e[a] * (t[a + 1] - t[a]) / (e[a + 1] - e[a])
     if band <= 0.0:
-        return raw
+        return raw.tolist()
     big = np.nonzero(np.abs(e) > band)[0]
+    flips = np.nonzero(np.sign(e[big[:-1]]) != np.sign(e[big[1:]]))[0]
     out = []
-    for a, b in zip(big[:-1], big[1:]):
-        if np.sign(e[a]) != np.sign(e[b]):
-            between = [c for c in raw if t[a] <= c <= t[b]]
-            if between:
-                out.append(between[0])
+    for i in flips:
+        lo, hi = t[big[i]], t[big[i + 1]]
+        k = np.searchsorted(raw, lo, side="left")
+        if k < len(raw) and raw[k] <= hi:
+            out.append(float(raw[k]))
     return out
 
 
