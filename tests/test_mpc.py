@@ -194,7 +194,45 @@ def condensed_solve(c: MPC, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
     assert res.status in (0, 8), res.message
     for con in cons:
         assert con["fun"](res.x).min() >= -1e-8
-    return res.x
+    return _polish_on_active_set(res.x, grad, cons, bounds)
+
+
+def _polish_on_active_set(w, grad, cons, bounds, tol=1e-6):
+    """Solve the equality-constrained QP on SLSQP's active set exactly (KKT system).
+
+    The cost is quadratic and the constraints linear, so H, f, A, b follow from the
+    gradient and constraint functions themselves; SLSQP only has to find the active set,
+    its last digits (which depend on BLAS summation order) do not matter."""
+    m = len(w)
+    f0 = grad(np.zeros(m))
+    H = np.column_stack([grad(e) - f0 for e in np.eye(m)])
+    rows, rhs = [], []
+    for con in cons:
+        g = con["fun"](w)
+        J = np.atleast_2d(con["jac"](w))
+        g0 = con["fun"](np.zeros(m))
+        for i in np.nonzero(np.abs(g) < tol)[0]:
+            rows.append(J[i])
+            rhs.append(-g0[i])
+    for i, (lo, hi) in enumerate(bounds):
+        for bound in (lo, hi):
+            if bound is not None and abs(w[i] - bound) < tol:
+                e = np.zeros(m)
+                e[i] = 1.0
+                rows.append(e)
+                rhs.append(bound)
+                break
+    if not rows:
+        return np.linalg.solve(H, -f0)
+    A = np.array(rows)
+    # drop linearly dependent active rows (e.g. a bound and a constraint on the same move)
+    _, r_, piv = __import__("scipy.linalg", fromlist=["qr"]).qr(A.T, pivoting=True, mode="economic")
+    rank = int(np.sum(np.abs(np.diag(r_)) > 1e-9 * max(1.0, np.abs(r_).max())))
+    keep = np.sort(piv[:rank])
+    A, b = A[keep], np.array(rhs)[keep]
+    K = np.block([[H, A.T], [A, np.zeros((len(A), len(A)))]])
+    sol = np.linalg.solve(K, np.concatenate([-f0, b]))
+    return sol[:m]
 
 
 @pytest.mark.parametrize("terminal", [False, True])
