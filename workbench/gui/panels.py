@@ -294,20 +294,16 @@ class Panels:
         spec = models.SPECS[s.model]
         q, r = s.weights()
         with self.weights_folder:
-            for i, (name, value) in enumerate(zip(spec.state_names, q)):
-                h = gui.add_slider(f"Q·{name}", st.LOG_MIN, st.LOG_MAX, st.LOG_STEP,
-                                   round(st.to_log(value), 2), order=10 + i,
-                                   marks=((-4, "0"), (-2, "0.01"), (0, "1"), (2, "100")),
-                                   hint=f"log₁₀ of the weight on {name}; leftmost = 0")
-                h.on_update(self._weight_cb("Q", name))
-                self.q[name] = h
-            for i, (name, value) in enumerate(zip(spec.input_names, r)):
-                h = gui.add_slider(f"R·{name}", st.LOG_MIN, st.LOG_MAX, st.LOG_STEP,
-                                   round(st.to_log(value), 2), order=100 + i,
-                                   marks=((-4, "1e-4"), (-2, "0.01"), (0, "1"), (2, "100")),
-                                   hint=f"log₁₀ of the weight on input {name}")
-                h.on_update(self._weight_cb("R", name))
-                self.r[name] = h
+            for kind, names, values, order, low, what, into in (
+                    ("Q", spec.state_names, q, 10, "0", "{name}; leftmost = 0", self.q),
+                    ("R", spec.input_names, r, 100, "1e-4", "input {name}", self.r)):
+                for i, (name, value) in enumerate(zip(names, values)):
+                    h = gui.add_slider(f"{kind}·{name}", st.LOG_MIN, st.LOG_MAX, st.LOG_STEP,
+                                       round(st.to_log(value), 2), order=order + i,
+                                       marks=((-4, low), (-2, "0.01"), (0, "1"), (2, "100")),
+                                       hint="log₁₀ of the weight on " + what.format(name=name))
+                    h.on_update(self._weight_cb(kind, name))
+                    into[name] = h
         self._model_handles += [*self.q.values(), *self.r.values()]
         with self.ir_folder:
             for name in st.angle_states(s.model):
