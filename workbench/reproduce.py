@@ -96,7 +96,7 @@ def _run_matrices(exp: Experiment) -> list[Cell]:
                     ok = abs(M[i, j] - parse_printed(text)) <= tol
                     verdict = "match" if ok else "differs"
                     if not ok and not note:
-                        note = "unexplained"
+                        note = spec.get("note", "unexplained")
                 cells.append(Cell(f"{rows[i]}", spec["label"], cols[j], text, f"{M[i, j]:.6g}",
                                   verdict, note))
     return cells
