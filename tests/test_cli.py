@@ -45,6 +45,7 @@ def test_run_out_writes_json_csv_html(tmp_path):
 
 def test_exported_result_json_runs_again(tmp_path):
     p = workbench("run", str(SCENARIOS / "birotor_lqr.toml"), "--out", str(tmp_path))
+    assert p.returncode == 0, p.stderr
     p2 = workbench("run", str(tmp_path / "birotor_lqr.json"), "--json")
     assert p2.returncode == 0, p2.stderr
     first = json.loads((tmp_path / "birotor_lqr.json").read_text())

@@ -3,7 +3,6 @@ ends in a ConfigError naming a field, or in a valid result — never another exc
 
 import math
 
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -14,7 +14,7 @@ import pytest
 
 import planner
 from models.errors import ConfigError
-from planner import ObstacleMap, Rect, build_cover, grow_node, plan_path, required_failures
+from planner import ObstacleMap, build_cover, grow_node, plan_path, required_failures
 
 SHIPPED = ("thesis", "narrow_passage", "cluttered")
 TOL = 1e-7

@@ -312,12 +312,12 @@ def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, 
             progress=(lambda k, n: progress(f"  … {k}/{n}") if progress and k % 50 == 0 else None))
         for row in summary["table"]:
             key = f"θ1(0) = {row['theta1_deg']:g}°"
-            for label, field in (("success %", "success_rate"), ("collision %", "collision_rate"),
+            for label, key_ in (("success %", "success_rate"), ("collision %", "collision_rate"),
                                  ("timeout %", "timeout_rate"), ("runs with violations %", "violation_rate"),
                                  ("violations in first node %", "violations_in_first_node_share"),
                                  ("deepest violation m", "violation_depth_max_m"),
                                  ("mean time to goal s", "time_to_goal_mean_s")):
-                v = row[field]
+                v = row[key_]
                 v = None if v is None else (100 * v if label.endswith("%") else v)
                 cells.append(Cell(key, f"Monte Carlo ({row['runs']} runs)", label, "—", fmt(v),
                                   "no thesis value"))
