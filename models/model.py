@@ -139,6 +139,8 @@ class Model:
 
 
 BOOLEAN_PARAMS = ("joint_reaction", "joint_stop", "joint_stop_kinematic")
+MAX_PARAM = 1e4
+"""Largest value any physical parameter may take (kg, m, kg·m², N·s², rad/s, m/s²)."""
 
 
 def build(spec: ModelSpec, preset: str = "thesis", **overrides: float) -> Model:
@@ -157,8 +159,13 @@ def build(spec: ModelSpec, preset: str = "thesis", **overrides: float) -> Model:
             raise ConfigError(f"params.{key}", f"must be a finite number, got {value!r}")
         if key in BOOLEAN_PARAMS and value not in (0, 1):
             raise ConfigError(f"params.{key}", "must be true or false (1 or 0)")
-        if key not in BOOLEAN_PARAMS + ("theta2_min", "theta2_max") and value <= 0:
-            raise ConfigError(f"params.{key}", f"must be > 0, got {value!r}")
+        if key not in BOOLEAN_PARAMS + ("theta2_min", "theta2_max") and not 0 < value <= MAX_PARAM:
+            # Beyond this the mass matrix and trims lose all precision to cancellation
+            # (found by the fuzz test: m = 3.6e16 divided by zero).
+            raise ConfigError(f"params.{key}", f"{value!r} is outside the allowed range "
+                              f"(0, {MAX_PARAM:g}] (SI)")
+        if key in ("theta2_min", "theta2_max") and not -math.pi <= value <= 2 * math.pi:
+            raise ConfigError(f"params.{key}", f"{value!r} rad is outside [-π, 2π]")
     plant_overrides = {k: float(v) for k, v in overrides.items() if not k.startswith("design_")}
     params.update(plant_overrides)
     if "theta2_min" in params and not params["theta2_min"] < params["theta2_max"]:

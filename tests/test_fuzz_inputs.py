@@ -3,7 +3,7 @@ ends in a ConfigError naming a field, or in a valid result — never another exc
 
 import math
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import models
@@ -46,8 +46,10 @@ scenario_dicts = st.fixed_dictionaries(
         "duraton": NUMBER,
     })
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(scenario_dicts)
+@example({"model": "birotor_appendage", "params": {"m": 3.5563181761888256e16}})
 def test_scenarios_fail_cleanly_or_set_up(data):
     try:
         s = setup(Scenario.from_dict(data))
@@ -73,7 +75,7 @@ map_dicts = st.fixed_dictionaries(
     optional={"nmae": st.text(max_size=3)})
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
 @given(map_dicts)
 def test_maps_fail_cleanly_or_load(data):
     try:

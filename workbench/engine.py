@@ -229,7 +229,14 @@ def setup(scn: Scenario) -> Setup:
         if "tau_rate_max" in scn.limits:
             raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
                               "controller (mpc, ampc, ampc_ltv)")
-        A, B = model.design.linearize()
+        try:
+            A, B = model.design.linearize()
+        except (ZeroDivisionError, OverflowError, ValueError):
+            raise ConfigError("params", "the model is numerically degenerate for these "
+                              "parameters (the hover linearization does not exist)") from None
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise ConfigError("params", "the hover linearization is not finite for these "
+                              "parameters")
         design_ts = scn.sample_time if scn.lqr.get("design") == "discrete" else None
         gain = lqr_gain(A, B, Q, R, Ts=design_ts)
         controller = LQR(gain, x_ref, u_e, sample_time=scn.sample_time)
