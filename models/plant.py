@@ -88,6 +88,13 @@ class Plant:
         return [min(max(v, lo), hi) for v, lo, hi in zip(u, self.lower, self.upper)]
 
     # -- dynamics with the joint stops ---------------------------------------------------
+    def _torque_response(self, x: list, u: list, itau: int, xd: list) -> list:
+        """∂ẋ/∂τ at (x, u): the stop reacts like extra joint torque (same generalized-force
+        direction), and ẋ is affine in τ, so one probe gives it exactly."""
+        probe = list(u)
+        probe[itau] += 1.0
+        return [a - b for a, b in zip(self._f(x, probe), xd)]
+
     def derivative(self, x: list, u: list) -> list:
         """ẋ with a locked joint where the load pushes the appendage into its stop."""
         xd = self._f(x, u)
@@ -97,11 +104,7 @@ class Plant:
             at_lo = x[ia] <= lo + 1e-9 and x[ir] <= 1e-9 and xd[ir] < 0
             at_hi = x[ia] >= hi - 1e-9 and x[ir] >= -1e-9 and xd[ir] > 0
             if at_lo or at_hi:
-                # The stop reacts like extra joint torque (same generalized-force
-                # direction); θ̈ is affine in τ, so one probe gives the torque that locks it.
-                probe = list(u)
-                probe[itau] += 1.0
-                gain = self._f(x, probe)[ir] - xd[ir]
+                gain = self._torque_response(x, u, itau, xd)[ir]
                 locked = list(u)
                 locked[itau] += -xd[ir] / gain
                 xd = self._f(x, locked)
@@ -122,10 +125,7 @@ class Plant:
             if self.kinematic_stop:
                 x[ir] = max(x[ir], 0.0) if limit == lo else min(x[ir], 0.0)
             elif (limit == lo and x[ir] < 0) or (limit == hi and x[ir] > 0):
-                probe = list(u)
-                probe[itau] += 1.0
-                base = self._f(x, u)
-                dv = [a - b for a, b in zip(self._f(x, probe), base)]
+                dv = self._torque_response(x, u, itau, self._f(x, u))
                 impulse = -x[ir] / dv[ir]
                 half = self.n // 2  # the second half of every state vector is the rates
                 for i in range(half, self.n):

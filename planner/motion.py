@@ -23,9 +23,6 @@ from .cover import Cover
 from .graph import PathPlan, plan_path
 from .maps import Rect
 
-POSITION = ("x", "z")
-
-
 class TrackingController(Protocol):
     """What the tracker needs from a controller."""
 
