@@ -115,7 +115,13 @@ THESIS_MPC: dict[str, dict[str, Any]] = {
         "y_max": (30.0, 30.0, 30.0) + (_PI / 3,) * 5 + (_INF,) * 8,
         "input_weights": (1.0, 1.0, 1.0, 1.0, 0.01, 0.01),
         "input_rate_weights": (0.1, 0.1, 0.1, 0.1, 0.01, 0.01),
-        "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0, 1.0, 0.1, 0.1) + (1.0,) * 6 + (0.1, 0.1),
+        # [R] φ, θ 10 and every other state 1: the text says only that φ and θ were weighted
+        # more than the others, so Q2 extends Q1's weights with 1 on the appendage. Not the
+        # spec's 0.1 (mirroring Table 6.4): Q2's appendage is torque-rich (±5 N·m on
+        # 0.017 kg·m²), and with 0.1 the MPC swings it past its ±60° bounds (77° from
+        # φ(0) = θ(0) = 10°) while A-MPC's frozen models at such poses diverge and need
+        # hundreds of OSQP iterations a step (experiment mpc_scaling).
+        "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0) + (1.0,) * 11,
     },
 }
 """Tables 6.4 and 6.7 as data: horizons (steps), bounds (SI, ±inf: unbounded), weights."""
@@ -574,6 +580,10 @@ class MPC:
         elif self.mode == "ampc_ltv":
             model = self._ltv_models(x)
         t1 = time.perf_counter()
+        if matrix and not _sane(model):
+            # Far outside the model's domain (e.g. an LTV stage past a singularity): OSQP
+            # would refuse the update and keep its previous matrix, silently.
+            return self._failed(x, "prediction model not finite", t0, t1)
         if matrix:
             qp.set_dynamics(*model)
         qp.set_initial_state(x)
@@ -609,13 +619,20 @@ class MPC:
         if cold:
             solver.update_settings(**self._warm_settings)
         t3 = time.perf_counter()
-        if ok:
-            self._inaccurate += status == "solved inaccurate"
-            u = self._accept(res, status)
-        else:
-            self._failures += 1
-            self._reasons[reason] = self._reasons.get(reason, 0) + 1
-            u = self._fallback(x)
+        if not ok:
+            return self._failed(x, reason, t0, t1, t2, t3, iters)
+        self._inaccurate += status == "solved inaccurate"
+        return self._finish(self._accept(res, status), t0, t1, t2, t3, iters)
+
+    def _failed(self, x: np.ndarray, reason: str, *times: float) -> np.ndarray:
+        """Count a failed step and apply the fallback (spec §12.1)."""
+        self._failures += 1
+        self._reasons[reason] = self._reasons.get(reason, 0) + 1
+        t0, t1, *rest = times
+        return self._finish(self._fallback(x), t0, t1, *(rest or (t1, t1, 0)))
+
+    def _finish(self, u: np.ndarray, t0: float, t1: float, t2: float, t3: float,
+                iters: int) -> np.ndarray:
         u = self._clip(u)
         self._u_prev = u
         t4 = time.perf_counter()
@@ -704,6 +721,11 @@ class MPC:
             "scale_x": self.scale[0].tolist(),
             "scale_u": self.scale[1].tolist(),
         }
+
+
+def _sane(model: tuple[np.ndarray, ...]) -> bool:
+    """Whether a prediction model is finite and of a size OSQP can factor."""
+    return all(bool(np.all(np.abs(a) < 1e12)) for a in model)  # False for NaN too
 
 
 def _usable(status: str, z: np.ndarray) -> bool:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -38,7 +39,9 @@ class SimResult:
     u : (m, k) array, the input applied to the plant at each t (after saturation)
     status : {"ok", "diverged", "cancelled", "failed"}
     reason : str
-        Why a run ended early ("" when ok).
+        Why a run ended early ("" when ok). "failed": the run could not start (initial
+        state at a singularity) or a step raised a numerical error (its type, message and
+        place are in the reason); the states up to that step are kept.
     stats : dict
         The controller's own record (solver times, fallbacks, …).
     """
@@ -108,6 +111,16 @@ def simulate(plant: Plant, controller, x0: np.ndarray, duration: float, *,
     return SimResult(t[:len(x)], x, u, status, why, stats)
 
 
+def _where(exc: BaseException) -> str:
+    """``Type: message (file:line)`` of the innermost frame, for a result's reason."""
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    place = (f" ({Path(tb.tb_frame.f_code.co_filename).name}:{tb.tb_lineno})"
+             if tb is not None else "")
+    return f"{type(exc).__name__}: {exc}{place}"
+
+
 def _ended(exc: Exception) -> tuple[str, str]:
     if isinstance(exc, Cancelled):
         return "cancelled", "cancelled by a newer request"
@@ -138,6 +151,11 @@ def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):
             check(k * Ts, np.array(xs[-per:]))
         except (Divergence, Cancelled) as exc:
             status, why = _ended(exc)
+            break
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            # A numerical fault inside a step (a math domain error, a singular solve): the
+            # run ends with what it has and says where, instead of losing it all.
+            status, why = "failed", f"t = {k * Ts:.2f} s: {_where(exc)}"
             break
     us.append(us[-1] if us else plant.saturate([0.0] * plant.model.n_inputs))
     return np.array(xs), np.array(us[:len(xs)]), status, why

@@ -389,6 +389,20 @@ def test_infeasible_hard_bounds_fall_back_and_are_counted(p2):
     assert np.all(u <= 5.0)
 
 
+def test_non_finite_prediction_model_falls_back_instead_of_reusing_the_old_matrix(p2):
+    c = thesis_mpc(p2, mode="ampc")
+    x0 = p2.hover()[0]
+    c.step(0.0, x0)
+    before = c.qp.A.data.copy()
+    c.affine_zoh = lambda x, u: tuple(np.full_like(a, np.nan) for a in c.affine_zoh_orig(x, u))
+    c.affine_zoh_orig = type(c).affine_zoh.__get__(c)
+    u = c.step(0.05, x0)
+    s = c.stats()
+    assert s["failures"] == 1 and s["failure_reasons"] == {"prediction model not finite": 1}
+    assert s["fallbacks"]["previous_plan"] == 1 and np.all(np.isfinite(u))
+    assert np.array_equal(c.qp.A.data, before)  # nothing non-finite was written
+
+
 # -- (6) in-place A-MPC update == fresh setup ---------------------------------------------------
 def test_ampc_in_place_update_matches_fresh_setup(p2):
     c = thesis_mpc(p2, mode="ampc", x_ref={"x": 1.0}, solver_settings=TIGHT)

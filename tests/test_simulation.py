@@ -108,3 +108,22 @@ def test_cancellation_stops_a_run():
 def test_initial_state_at_a_singularity_is_reported():
     r = run(Scenario.from_dict({"model": "quadrotor", "initial": {"theta": 90.0}}))
     assert r.status == "failed" and "theta" in r.reason
+
+
+def test_numerical_error_inside_a_step_ends_the_run_with_where_it_happened():
+    s = setup(Scenario.from_dict({"model": "birotor", "controller": "mpc", "duration": 2.0}))
+    step = s.controller.step
+    calls = []
+
+    def faulty(t, x):
+        calls.append(t)
+        if len(calls) == 4:
+            math.sqrt(-1.0)
+        return step(t, x)
+
+    s.controller.step = faulty
+    res = simulate(s.plant, s.controller, s.x0, 2.0)
+    assert res.status == "failed"
+    assert "t = 0.15 s" in res.reason and "ValueError: math domain error" in res.reason
+    assert "test_simulation.py" in res.reason
+    assert res.t[-1] == pytest.approx(0.15)  # the states before the fault are kept

@@ -276,5 +276,6 @@ def _result(s: Setup, sim: SimResult, wall: float) -> Result:
     }
     for i, name in enumerate(m.input_names):
         summary[f"{name}_abs_max"] = float(np.abs(sim.u[:, i]).max())
+        summary[f"{name}_min"] = float(sim.u[:, i].min())
     return Result(s.scenario, m, sim, s.x_ref, s.u_e, s.Q, s.R, s.gain, metrics, summary, wall,
                   solver=sim.stats or {})
