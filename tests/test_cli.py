@@ -101,3 +101,42 @@ def test_bench_json_lqr_keys():
     for name in ("birotor", "birotor_appendage", "quadrotor", "quadrotor_appendage"):
         assert figures[f"lqr_rtf.{name}"] > 1.0
     assert all(isinstance(v, float) for v in figures.values())
+
+
+def _serve_output(*args: str, wait_for: str) -> tuple[str, str]:
+    """Start ``workbench serve`` in a subprocess, read until ``wait_for`` shows, stop it."""
+    import selectors
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "workbench", "serve", *args], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin",
+                                 "PYTHONPATH": str(ROOT)})
+    out = {"stdout": "", "stderr": ""}
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ, "stdout")
+    sel.register(proc.stderr, selectors.EVENT_READ, "stderr")
+    deadline = time.monotonic() + 60
+    try:
+        while wait_for not in out["stdout"] + out["stderr"] and time.monotonic() < deadline:
+            for key, _ in sel.select(timeout=1.0):
+                line = key.fileobj.readline()
+                out[key.data] += line
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
+    return out["stdout"], out["stderr"]
+
+
+def test_serve_says_clearly_when_it_is_reachable_from_other_machines():
+    from workbench.server import exposure_warning, is_loopback
+
+    assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
+    assert not is_loopback("0.0.0.0") and not is_loopback("example.org")
+    assert "ssh -L 8080:127.0.0.1:8080" in exposure_warning("0.0.0.0", 8080)
+    stdout, stderr = _serve_output("--host", "0.0.0.0", "--port", "0", wait_for="WARNING")
+    assert "other machines can connect" in stdout
+    assert "WARNING: the workbench is bound to 0.0.0.0" in stderr and "ssh -L" in stderr
+    stdout, stderr = _serve_output("--port", "0", wait_for="Ctrl-C")
+    assert "bound to 127.0.0.1: only this machine can connect" in stdout
+    assert "WARNING" not in stderr

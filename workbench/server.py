@@ -7,6 +7,7 @@ viser moves to the next free one and this says which.
 from __future__ import annotations
 
 import argparse
+import ipaddress
 import sys
 import time
 from typing import Any
@@ -46,16 +47,36 @@ def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool =
     return server, WorkbenchApp(server)
 
 
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` names this machine's loopback interface only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a host name: it may resolve to a public interface
+
+
+def exposure_warning(host: str, port: int) -> str:
+    """What ``serve`` says when it is reachable from other machines."""
+    return (f"WARNING: the workbench is bound to {host}, not 127.0.0.1: anyone who can reach "
+            f"port {port} on this machine can use it (there is no login). To work on a remote "
+            f"machine, keep the default and forward the port instead: "
+            f"ssh -L {port}:127.0.0.1:{port} <this host>")
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     server, app = start(host=args.host, port=args.port)
     port = server.get_port()
     if args.port not in (0, port):
         print(f"port {args.port} is busy; using port {port} instead", file=sys.stderr)
-    shown = "127.0.0.1" if args.host in ("0.0.0.0", "") else args.host
-    scope = ("only this machine can connect" if args.host in ("127.0.0.1", "localhost", "::1")
-             else "other machines on the network can connect")
+    shown = "127.0.0.1" if args.host in ("0.0.0.0", "::", "") else args.host
+    local = is_loopback(args.host)
+    scope = "only this machine can connect" if local else "other machines can connect"
     print(f"appendage workbench: http://{shown}:{port}  (bound to {args.host}: {scope}; "
           "Ctrl-C stops)", flush=True)
+    if not local:
+        print(exposure_warning(args.host, port), file=sys.stderr, flush=True)
     try:
         while True:
             time.sleep(3600)
