@@ -48,6 +48,7 @@ __all__ = [
     "Rect",
     "list_maps",
     "load_map",
+    "load_shipped_map",
 ]
 
 EPS = 1e-9
@@ -826,6 +827,23 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
 def list_maps() -> tuple[str, ...]:
     """Names of the shipped maps in ``static/maps``."""
     return tuple(sorted(p.stem for p in MAPS_DIR.glob("*.json")))
+
+
+def load_shipped_map(name: Any) -> ObstacleMap:
+    """A shipped map by its name only (never a path): what a browser may choose.
+
+    Raises
+    ------
+    ConfigError
+        ``map`` unless ``name`` is one of :func:`list_maps`.
+    """
+    available = list_maps()
+    if not isinstance(name, str) or name not in available:
+        hint = difflib.get_close_matches(str(name)[:100], available, n=1)
+        extra = f"; did you mean {hint[0]!r}?" if hint else ""
+        raise ConfigError("map", f"{str(name)[:100]!r} is not a shipped map; choose one of "
+                          f"{', '.join(available)}{extra}")
+    return ObstacleMap.from_json(MAPS_DIR / f"{name}.json")
 
 
 def load_map(name_or_path: str | Path) -> ObstacleMap:

@@ -1,8 +1,77 @@
+import contextlib
+import json
 import os
+import signal
 import sys
+import threading
+import time
 from pathlib import Path
+
+import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+CASE_SECONDS = 10.0
+"""Wall-clock bound of one fuzz case: a hang detector, not a speed test."""
+HANG_SECONDS = 30.0
+"""A case still running after this long is interrupted (SIGALRM) and fails as a hang."""
+
+
+class FuzzCounter:
+    """Counts the fuzz cases run (hypothesis examples, incl. explicit ones and shrinking
+    replays) and bounds each in time. Fuzz tests take the session fixture ``fuzz`` and run
+    each case body in ``with fuzz.case():``. ``failures`` counts failed fuzz tests (one
+    failing test = hypothesis found at least one bad case)."""
+
+    def __init__(self) -> None:
+        self.cases = 0
+        self.failures = 0
+        self.slowest = 0.0
+
+    @contextlib.contextmanager
+    def case(self, bound: float = CASE_SECONDS):
+        self.cases += 1
+        alarm = threading.current_thread() is threading.main_thread()
+        if alarm:
+            def hang(signum, frame):
+                raise TimeoutError(f"fuzz case still running after {HANG_SECONDS:g} s: a hang")
+            previous = signal.signal(signal.SIGALRM, hang)
+            signal.setitimer(signal.ITIMER_REAL, HANG_SECONDS)
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            if alarm:
+                signal.setitimer(signal.ITIMER_REAL, 0.0)
+                signal.signal(signal.SIGALRM, previous)
+        elapsed = time.perf_counter() - start
+        self.slowest = max(self.slowest, elapsed)
+        assert elapsed < bound, f"fuzz case took {elapsed:.1f} s (bound {bound:g} s)"
+
+
+_FUZZ = FuzzCounter()
+
+
+@pytest.fixture(scope="session")
+def fuzz() -> FuzzCounter:
+    return _FUZZ
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if report.when == "call" and report.failed and "fuzz" in getattr(item, "fixturenames", ()):
+        _FUZZ.failures += 1
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """With WORKBENCH_FUZZ_COUNT=<file>: write {"fuzz_cases": N, "fuzz_failures": F}."""
+    target = os.environ.get("WORKBENCH_FUZZ_COUNT")
+    if target:
+        Path(target).write_text(json.dumps({"fuzz_cases": _FUZZ.cases,
+                                            "fuzz_failures": _FUZZ.failures,
+                                            "fuzz_slowest_case_s": round(_FUZZ.slowest, 3)}))

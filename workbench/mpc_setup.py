@@ -9,11 +9,15 @@ from controllers.mpc import MPC, THESIS_MPC, thesis_mpc
 from controllers.weights import spans
 from models import ConfigError, Model
 
-from .scenario import Scenario
+from .scenario import MAX_HORIZON, MAX_ITER, Scenario
 
 _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weights",
                 "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal"}
 # [mpc] scale = { x = 10.0, … } overrides the scale factors of spec §10 (controllers.weights).
+# [mpc] max_iter = N caps OSQP's iterations of a warm-started step (default 4000,
+# controllers.mpc.OSQP_SETTINGS; a cold start keeps at least its own 10000). A step that
+# hits it ends "maximum iterations reached" and falls back (previous plan, then LQR); the
+# result's ``solver`` record counts it under failure_reasons / fallbacks.
 
 
 def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarray,
@@ -37,7 +41,13 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
     for key, target in _MPC_OPTIONS.items():
         if key in scn.mpc:
             kw[target] = scn.mpc[key]
-    for key, limit in (("Np", 2000), ("Nc", 2000)):
+    if "max_iter" in scn.mpc:
+        v = scn.mpc["max_iter"]
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_ITER:
+            raise ConfigError("mpc.max_iter", f"must be a whole number in [1, {MAX_ITER}], "
+                              f"got {v!r}")
+        kw["solver_settings"] = {"max_iter": v}
+    for key, limit in (("Np", MAX_HORIZON), ("Nc", MAX_HORIZON)):
         if key in kw:
             v = kw[key]
             if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= limit:
@@ -55,8 +65,8 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
     for name, value in scale.items():
         if name not in model.state_names and name not in model.input_names:
             raise ConfigError(f"mpc.scale.{name}", f"unknown state or input for {model.name}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < 1e6:
-            raise ConfigError(f"mpc.scale.{name}", f"must be a number in (0, 1e6), got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1e6:
+            raise ConfigError(f"mpc.scale.{name}", f"must be a number in (0, 1e6], got {value!r}")
     dx, du = spans(model, {k: float(v) for k, v in scale.items()})
     kw["scale"] = (dx, du)
     controller = thesis_mpc(model, **kw)

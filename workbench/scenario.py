@@ -23,10 +23,20 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
     tau_max = 5
 
     [params]                        # model parameter overrides, e.g. joint_stop = true
+
+    [mpc]                           # Np, Nc (1 … MAX_HORIZON steps), input_rate_weights,
+                                    # soft, slack_weight, terminal, scale, max_iter
+
+Every field is checked here, before anything runs: an unknown key (a typo) is an error
+naming it (with the closest allowed key), a number outside its range names the range.
+``duration`` is at most MAX_DURATION (one hour) and ``duration / output_dt`` at most
+MAX_SAMPLES; horizons at most MAX_HORIZON steps (each OSQP step is also bounded by its
+``max_iter`` and time limit, controllers/mpc.py).
 """
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import tomllib
@@ -42,13 +52,22 @@ PLANTS = ("nonlinear", "linear")
 MAX_DURATION = 3600.0
 MAX_FILE_BYTES = 1_000_000
 MIN_OUTPUT_DT = 1e-3
+MAX_SAMPLES = 1_000_000
+"""Largest ``duration / output_dt``: the samples a run keeps (memory, not speed)."""
+MAX_HORIZON = 2000
+"""Largest MPC prediction / control horizon (steps)."""
+MAX_WEIGHT = 1e12
+"""Largest weight entry (Q, R, rate weights): beyond it the Riccati equations lose digits."""
+MAX_ITER = 100_000
+"""Largest ``[mpc] max_iter`` (OSQP iterations of a warm-started step)."""
 
 _TOP_KEYS = ("name", "description", "model", "preset", "controller", "duration", "plant",
              "sample_time", "output_dt", "weights", "initial", "reference", "limits", "params",
              "mpc", "lqr")
 _WEIGHT_KEYS = ("Q", "R", "scaling", "bryson")
 _LQR_KEYS = ("design",)
-_MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "scale")
+_MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "scale",
+             "max_iter")
 
 
 @dataclass
@@ -87,10 +106,18 @@ class Scenario:
     @classmethod
     def from_text(cls, text: str, *, json_format: bool = False, source: str = "scenario"
                   ) -> "Scenario":
+        """Parse TOML (or JSON) text; any parse failure is a ConfigError naming ``source``."""
+        kind = "JSON" if json_format else "TOML"
+        if not isinstance(text, str):
+            raise ConfigError("scenario", f"{source}: expected text, got {type(text).__name__}")
+        if len(text) > MAX_FILE_BYTES:
+            raise ConfigError("scenario", f"{source} is larger than {MAX_FILE_BYTES} bytes")
         try:
             data = json.loads(text) if json_format else tomllib.loads(text)
-        except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-            kind = "JSON" if json_format else "TOML"
+        except RecursionError:
+            raise ConfigError("scenario", f"{source} is not valid {kind}: nested too "
+                              "deeply") from None
+        except ValueError as exc:  # JSONDecodeError, TOMLDecodeError, a 5000-digit integer
             raise ConfigError("scenario", f"{source} is not valid {kind}: {exc}") from None
         if json_format and isinstance(data, dict) and isinstance(data.get("scenario"), dict):
             data = data["scenario"]  # an exported result or settings file carries its scenario
@@ -135,6 +162,10 @@ class Scenario:
         _reject_unknown(self.weights, _WEIGHT_KEYS, "weights.")
         _reject_unknown(self.mpc, _MPC_KEYS, "mpc.")
         _reject_unknown(self.lqr, _LQR_KEYS, "lqr.")
+        samples = self.duration / self.output_dt
+        if samples > MAX_SAMPLES:
+            raise ConfigError("output_dt", f"duration / output_dt = {samples:.3g} samples; at "
+                              f"most {MAX_SAMPLES:g} (raise output_dt or shorten duration)")
         if "design" in self.lqr:
             _choice("lqr.design", self.lqr["design"], ("continuous", "discrete"))
             if self.lqr["design"] == "discrete" and self.sample_time is None:
@@ -144,6 +175,9 @@ class Scenario:
         if "bryson" in self.weights and not isinstance(self.weights["bryson"], bool):
             raise ConfigError("weights.bryson", "must be true or false")
         spec = models.SPECS[self.model]
+        for key, names, low in (("Q", spec.state_names, 0.0), ("R", spec.input_names, None)):
+            if key in self.weights:
+                _check_weights(f"weights.{key}", self.weights[key], names, low)
         for table in ("initial", "reference"):
             for name, value in getattr(self, table).items():
                 if name not in spec.state_names:
@@ -151,6 +185,8 @@ class Scenario:
                                       f"states are {', '.join(spec.state_names)}")
                 getattr(self, table)[name] = _number(f"{table}.{name}", value,
                                                      low=-1e6, high=1e6)
+        _check_limits(self.limits, spec)
+        _check_mpc(self.mpc, spec)
         # Model parameters are checked by models.get, which names the field.
         models.get(self.model, self.preset, **self.params)
 
@@ -193,10 +229,120 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"cannot write {value!r} to TOML")
 
 
-def _reject_unknown(data: dict, allowed: tuple[str, ...], prefix: str) -> None:
+def _reject_unknown(data: dict, allowed: tuple[str, ...] | list[str], prefix: str,
+                    what: str = "key") -> None:
     for key in data:
         if key not in allowed:
-            raise ConfigError(f"{prefix}{key}", f"unknown key; allowed: {', '.join(allowed)}")
+            raise ConfigError(f"{prefix}{key}", f"unknown {what}{_did_you_mean(key, allowed)}; "
+                              f"allowed: {', '.join(allowed)}")
+
+
+def _did_you_mean(key: Any, allowed: tuple[str, ...] | list[str]) -> str:
+    hint = difflib.get_close_matches(str(key), list(allowed), n=1)
+    return f" (did you mean {hint[0]!r}?)" if hint else ""
+
+
+def _check_weights(field_name: str, values: Any, names: tuple[str, ...],
+                   low: float | None) -> None:
+    """A diagonal: one number per name, finite, ≥ 0 (Q) or > 0 (R: ``low`` None)."""
+    if not isinstance(values, list) or len(values) != len(names):
+        got = f"{len(values)} entries" if isinstance(values, list) else repr(values)
+        raise ConfigError(field_name, f"needs {len(names)} numbers in the order "
+                          f"{', '.join(names)}; got {got}")
+    for name, v in zip(names, values):
+        try:
+            _number(field_name, v, low=0.0, high=MAX_WEIGHT, low_open=low is None)
+        except ConfigError as exc:
+            raise ConfigError(field_name, f"entry {name}: {exc.message}") from None
+
+
+def _limit_number(field_name: str, value: Any, *, positive: bool = False) -> float:
+    """A bound: a number, ±inf allowed (no bound), NaN not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+        raise ConfigError(field_name, f"must be a number (inf: no bound), got {value!r}")
+    if positive and value <= 0:
+        raise ConfigError(field_name, f"must be > 0 (or inf for no limit), got {value:g}")
+    return float(value)
+
+
+def _check_limits(limits: dict[str, Any], spec: Any) -> None:
+    """``[limits]`` keys and value shapes (the engine applies them, engine.input_bounds)."""
+    inputs = spec.input_names
+    allowed = (["tau_max", "tau_rate_max"] if spec.appendage_inputs else []) + [
+        f"{n}{side}" for n in inputs for side in ("", "_min", "_max")]
+    for key, value in limits.items():
+        fld = f"limits.{key}"
+        if key in ("tau_max", "tau_rate_max") and not spec.appendage_inputs:
+            raise ConfigError(fld, f"{spec.name} has no appendage torque")
+        _reject_unknown({key: None}, allowed, "limits.", "limit")
+        if key in ("tau_max", "tau_rate_max"):
+            _limit_number(fld, value, positive=True)
+        elif key in inputs:
+            if not (isinstance(value, list) and len(value) == 2):
+                raise ConfigError(fld, f"must be [lower, upper], got {value!r}")
+            lo, hi = (_limit_number(fld, v) for v in value)
+            if not lo < hi:
+                raise ConfigError(fld, f"lower bound {lo:g} must be below upper {hi:g}")
+        else:
+            _limit_number(fld, value)
+    for name in inputs:
+        if f"{name}_min" in limits and f"{name}_max" in limits:
+            lo, hi = limits[f"{name}_min"], limits[f"{name}_max"]
+            if not lo < hi:
+                raise ConfigError(f"limits.{name}_min", f"{lo:g} must be below "
+                                  f"{name}_max = {hi:g}")
+
+
+def _whole(field_name: str, value: Any, low: int, high: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+        raise ConfigError(field_name, f"must be a whole number in [{low}, {high}], "
+                          f"got {value!r}")
+    return value
+
+
+def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
+    """``[mpc]`` value types and ranges (the controller checks the rest, mpc_setup)."""
+    for key in ("Np", "Nc"):
+        if key in mpc:
+            _whole(f"mpc.{key}", mpc[key], 1, MAX_HORIZON)
+    if "Np" in mpc and "Nc" in mpc and mpc["Nc"] > mpc["Np"]:
+        raise ConfigError("mpc.Nc", f"the control horizon ({mpc['Nc']}) must not exceed "
+                          f"Np = {mpc['Np']}")
+    if "max_iter" in mpc:
+        _whole("mpc.max_iter", mpc["max_iter"], 1, MAX_ITER)
+    if "slack_weight" in mpc:
+        _number("mpc.slack_weight", mpc["slack_weight"], low=0.0, high=1e12, low_open=True)
+    if "terminal" in mpc and not isinstance(mpc["terminal"], bool):
+        raise ConfigError("mpc.terminal", f"must be true or false, got {mpc['terminal']!r}")
+    if "soft" in mpc:
+        soft = mpc["soft"]
+        names = [soft] if isinstance(soft, str) else soft
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise ConfigError("mpc.soft", f'must be "outputs", "none" or a list of state '
+                              f"names, got {soft!r}")
+        for n in names:
+            if n not in ("outputs", "all", "none") and n not in spec.state_names:
+                raise ConfigError("mpc.soft", f"unknown state {n!r}{_did_you_mean(n, spec.state_names)}"
+                                  f"; states are {', '.join(spec.state_names)}")
+    if "input_rate_weights" in mpc:
+        w = mpc["input_rate_weights"]
+        k = len(spec.input_names)
+        if not isinstance(w, list) or len(w) != k:
+            raise ConfigError("mpc.input_rate_weights", f"needs {k} numbers in the order "
+                              f"{', '.join(spec.input_names)}, got {w!r}")
+        for name, v in zip(spec.input_names, w):
+            try:
+                _number("mpc.input_rate_weights", v, low=0.0, high=MAX_WEIGHT)
+            except ConfigError as exc:
+                raise ConfigError(exc.field, f"entry {name}: {exc.message}") from None
+    if "scale" in mpc:
+        scale = mpc["scale"]
+        if not isinstance(scale, dict):
+            raise ConfigError("mpc.scale", "must be a table of scale factors by state/input name")
+        names = list(spec.state_names + spec.input_names)
+        _reject_unknown(scale, names, "mpc.scale.", "state or input")
+        for name, v in scale.items():
+            _number(f"mpc.scale.{name}", v, low=0.0, high=1e6, low_open=True)
 
 
 def _choice(field_name: str, value: Any, allowed: tuple[str, ...]) -> None:

@@ -368,9 +368,8 @@ class Panels:
         self.export_json.on_click(lambda e: S.download("workbench-session.json",
                                                        S.export_json()))
         self.export_toml.on_click(lambda e: self._export_toml())
-        self.upload.on_upload(lambda e: S.import_text(
-            e.target.value.content.decode("utf-8", errors="replace"),
-            filename=e.target.value.name or "settings.json"))
+        self.upload.on_upload(lambda e: self.import_upload(e.target.value.name,
+                                                           e.target.value.content))
         self.map.on_update(lambda e: self._planner_change(map=e.target.value, start=None,
                                                           goal=None))
         self.seed.on_update(lambda e: self._planner_change(seed=e.target.value))
@@ -469,6 +468,17 @@ class Panels:
             return
         self.s.download("workbench-scenario.toml", text)
 
+    def import_upload(self, name: Any, content: Any) -> bool:
+        """The Import button: size, UTF-8 and JSON syntax are checked before the session
+        parses the file (settings.read_upload); the name is never used as a path."""
+        try:
+            filename, text = st.read_upload(name, content)
+        except st.ConfigError as exc:
+            with self.s.lock:
+                self.s.show_message(f"import: {exc.field}: {exc.message}", level="error")
+            return False
+        return self.s.import_text(text, filename=filename)
+
     def _planner_change(self, *, plan: bool = True, **values: Any) -> None:
         if self.s.quiet:
             return
@@ -492,9 +502,9 @@ class Panels:
                         raise st.ConfigError("initial θ1", "give 1 or more angles in [-80, 80] deg")
                 p[key] = v
             if {"start", "goal", "map"} & set(values):
-                from .. import planning
+                from planner.maps import load_shipped_map
 
-                omap = planning.load_map(p["map"])
+                omap = load_shipped_map(st.check_map_name(p["map"]))  # a name, never a path
                 if p.get("start") is not None or p.get("goal") is not None:
                     omap.with_points(start=p.get("start"), goal=p.get("goal"))  # checks both
             s.planner = p

@@ -10,6 +10,8 @@ Every setter clips a value outside its control's range and returns the warning t
 from __future__ import annotations
 
 import copy
+import difflib
+import json
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -36,6 +38,12 @@ BODY_ANGLE = {"birotor": "theta1", "birotor_appendage": "theta1", "quadrotor": "
 """The body angle a new session starts tilted in (the thesis' test cases)."""
 
 EXPORT_FORMAT = "appendage-workbench/session-1"
+
+MAX_IMPORT_BYTES = 1 << 20
+"""Largest file the Import button accepts (1 MiB; an export of a 60 s run is ≈ 0.3 MiB)."""
+MAX_NAME_CHARS = 200
+"""An uploaded file's name is shown in messages only, cut to this length."""
+IMPORT_SUFFIXES = (".json", ".toml")
 
 
 @dataclass(frozen=True)
@@ -93,6 +101,120 @@ def check_number(field_name: str, value: Any, rng: FieldRange) -> tuple[float, s
         return clipped, (f"{field_name}: {v:g} is outside the allowed range {rng.describe()}; "
                          f"using {clipped:g}")
     return v, None
+
+
+def read_upload(name: Any, content: Any) -> tuple[str, str]:
+    """(file name, text) of an uploaded file, checked before anything parses it.
+
+    The name is only shown and tells JSON from TOML (it is never a path); the content must
+    be at most :data:`MAX_IMPORT_BYTES` of UTF-8 text, and JSON must parse.
+
+    Raises
+    ------
+    ConfigError
+        Field ``file``: too large, not UTF-8 text, not valid JSON, nested too deeply.
+    """
+    shown = str(name or "settings.json").replace("\\", "/").rsplit("/", 1)[-1]
+    shown = "".join(c for c in shown if c.isprintable())[:MAX_NAME_CHARS] or "settings.json"
+    if not shown.lower().endswith(IMPORT_SUFFIXES):
+        raise ConfigError("file", f"{shown!r}: import takes a .json (exported settings or "
+                          "result) or .toml (scenario) file")
+    if not isinstance(content, (bytes, bytearray)):
+        raise ConfigError("file", f"{shown}: no file content received")
+    if len(content) > MAX_IMPORT_BYTES:
+        raise ConfigError("file", f"{shown} is {len(content) / 2**20:.1f} MiB; at most "
+                          f"{MAX_IMPORT_BYTES / 2**20:g} MiB can be imported")
+    try:
+        text = bytes(content).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError("file", f"{shown} is not UTF-8 text (byte {exc.start}): import "
+                          "takes an exported JSON or a scenario TOML file") from None
+    if "\x00" in text:
+        raise ConfigError("file", f"{shown} contains NUL bytes: not a text file")
+    if shown.lower().endswith(".json"):
+        try:
+            json.loads(text)
+        except RecursionError:
+            raise ConfigError("file", f"{shown} is not valid JSON: nested too deeply") from None
+        except ValueError as exc:  # JSONDecodeError, a 5000-digit integer
+            raise ConfigError("file", f"{shown} is not valid JSON: {exc}") from None
+    return shown, text
+
+
+def check_map_name(name: Any) -> str:
+    """``name`` if it is a shipped map (planner.list_maps); a browser never names a path."""
+    try:
+        import planner
+    except ImportError:
+        maps: tuple[str, ...] = ("thesis",)
+    else:
+        maps = tuple(planner.list_maps())
+    if not isinstance(name, str) or name not in maps:
+        hint = difflib.get_close_matches(str(name)[:100], maps, n=1)
+        extra = f"; did you mean {hint[0]!r}?" if hint else ""
+        raise ConfigError("planner.map", f"{str(name)[:100]!r} is not a shipped map; choose "
+                          f"one of {', '.join(maps)}{extra}")
+    return name
+
+
+SEED = FieldRange(0, 10_000, integer=True)
+RUNS = FieldRange(1, 1000, integer=True)
+MC_ANGLE = FieldRange(-80.0, 80.0, "deg")
+MAX_MC_ANGLES = 20
+
+
+def _whole(field_name: str, value: Any, rng: FieldRange) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or not rng.low <= value <= rng.high:
+        raise ConfigError(field_name, f"must be a whole number in {rng.describe()}, "
+                          f"got {value!r}")
+    return int(value)
+
+
+def check_planner(data: Any) -> dict[str, Any]:
+    """Planner options from a file (or the browser's storage), checked: ``map`` a shipped
+    map name, ``seed`` / ``runs`` whole numbers, ``start`` / ``goal`` None or [x, z],
+    ``angles_deg`` 1…20 angles. Unknown keys are errors."""
+    allowed = ("map", "seed", "start", "goal", "runs", "angles_deg")
+    if not isinstance(data, Mapping):
+        raise ConfigError("planner", "must be an object with keys " + ", ".join(allowed))
+    _reject_unknown(data, allowed, "planner.")
+    out: dict[str, Any] = {}
+    if "map" in data:
+        out["map"] = check_map_name(data["map"])
+    if "seed" in data:
+        out["seed"] = _whole("planner.seed", data["seed"], SEED)
+    if "runs" in data:
+        out["runs"] = _whole("planner.runs", data["runs"], RUNS)
+    for key in ("start", "goal"):
+        if key in data and data[key] is not None:
+            point = data[key]
+            if not isinstance(point, (list, tuple)) or len(point) != 2:
+                raise ConfigError(f"planner.{key}", f"must be [x, z] or null, got {point!r}")
+            out[key] = [check_number(f"planner.{key}", v, FieldRange(-1e4, 1e4, "m"))[0]
+                        for v in point]
+            if any(a != b for a, b in zip(out[key], point)):
+                raise ConfigError(f"planner.{key}", "must lie in [-1e4, 1e4] m")
+        elif key in data:
+            out[key] = None
+    if "angles_deg" in data:
+        angles = data["angles_deg"]
+        if not isinstance(angles, list) or not 1 <= len(angles) <= MAX_MC_ANGLES:
+            raise ConfigError("planner.angles_deg", f"must be a list of 1 to {MAX_MC_ANGLES} "
+                              f"angles in {MC_ANGLE.describe()}")
+        checked = [check_number("planner.angles_deg", a, MC_ANGLE) for a in angles]
+        if any(w for _, w in checked):
+            raise ConfigError("planner.angles_deg", f"angles must lie in {MC_ANGLE.describe()}")
+        out["angles_deg"] = [v for v, _ in checked]
+    return out
+
+
+def _reject_unknown(data: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
+    for key in data:
+        if key not in allowed:
+            hint = difflib.get_close_matches(str(key), allowed, n=1)
+            extra = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise ConfigError(f"{prefix}{key}", f"unknown key{extra}; allowed: "
+                              f"{', '.join(allowed)}")
 
 
 def angle_states(model_name: str) -> tuple[str, ...]:
@@ -386,22 +508,50 @@ class Settings:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Settings":
         """Settings from :meth:`to_dict` output, an exported session, a result JSON (its
-        ``scenario``) or bare scenario keys; checked, raises ConfigError naming the field."""
+        ``scenario``) or bare scenario keys; checked, raises ConfigError naming the field
+        (an unknown key too: a typo is reported, not ignored)."""
         if not isinstance(data, Mapping):
             raise ConfigError("settings", "must be a JSON object")
-        if "scenario" in data and "model" not in data:
+        if "scenario" in data:
             scenario = data["scenario"]
+            if not isinstance(scenario, Mapping):
+                raise ConfigError("scenario", "must be an object of scenario settings")
+            if not ("t" in data and "states" in data):  # a result JSON carries many keys
+                _reject_unknown(data, ("format", "scenario", "view", "planner", "result",
+                                       "compare_result"), "")
+                fmt = data.get("format", EXPORT_FORMAT)
+                if not (isinstance(fmt, str) and fmt.startswith("appendage-workbench/")):
+                    raise ConfigError("format", f"{fmt!r} is not a workbench export "
+                                      f"(expected {EXPORT_FORMAT!r})")
         else:
             scenario = {k: v for k, v in data.items() if k not in ("format", "view", "planner",
                                                                    "result", "compare_result")}
         out = cls()
         out.load_scenario(scenario)
-        view = data.get("view", {}) if isinstance(data.get("view"), Mapping) else {}
-        out.compare = bool(view.get("compare", False))
+        view = data.get("view", {}) if "t" not in data else {}
+        if not isinstance(view, Mapping):
+            raise ConfigError("view", "must be an object with keys compare, signals, speed")
+        _reject_unknown(view, ("compare", "signals", "speed"), "view.")
+        compare = view.get("compare", False)
+        if not isinstance(compare, bool):
+            raise ConfigError("view.compare", f"must be true or false, got {compare!r}")
+        out.compare = compare
         signals = view.get("signals")
-        out.signals = [str(s) for s in signals] if isinstance(signals, list) else None
+        if signals is not None:
+            names = set()
+            for m in (out.model, partner_model(out.model)):
+                names |= set(models.SPECS[m].state_names) | set(models.SPECS[m].input_names)
+            if not isinstance(signals, list) or not all(isinstance(n, str) and n in names
+                                                        for n in signals):
+                raise ConfigError("view.signals", "must be a list of state/input names of "
+                                  f"{out.model} or its comparison vehicle, got {signals!r}"[:300])
+            signals = list(dict.fromkeys(signals))
+        out.signals = signals
         if "speed" in view:
-            out.speed = check_number("view.speed", view["speed"], SPEED)[0]
-        if isinstance(data.get("planner"), Mapping):
-            out.planner.update({k: v for k, v in data["planner"].items() if k in out.planner})
+            out.speed, warning = check_number("view.speed", view["speed"], SPEED)
+            if warning:
+                raise ConfigError("view.speed", f"must be in {SPEED.describe()}, got "
+                                  f"{view['speed']!r}")
+        if "planner" in data and "t" not in data:
+            out.planner.update(check_planner(data["planner"]))
         return out
