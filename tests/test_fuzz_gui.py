@@ -365,3 +365,32 @@ def test_import_of_a_bare_result_json(fuzz, session):
         assert session.wait_idle(30)
         assert session.settings.scenario["model"] == "birotor"
         assert session.result is not None and session.result.scenario.duration == 1.0
+
+
+def _broken_results() -> dict[str, dict]:
+    from workbench import run
+
+    r = json.loads(run(Scenario.from_dict({"model": "birotor", "duration": 1.0})).to_json())
+    return {
+        "t shorter than the states": {**r, "t": r["t"][:5]},
+        "states shorter than t": {**r, "states": {k: v[:3] for k, v in r["states"].items()}},
+        "metrics not tables": {**r, "metrics": {"x": 1}},
+        "summary empty": {**r, "summary": {}},
+    }
+
+
+@pytest.mark.xfail(strict=True, reason="open (workbench/gui/session.py, not this change): "
+                   "result_from_dict does not check a result's shape, and import_text catches "
+                   "only JSONDecodeError (the Import button's read_upload stops deep nesting and "
+                   "huge integers, not a malformed result)")
+@pytest.mark.parametrize("case", ["t shorter than the states", "states shorter than t",
+                                  "metrics not tables", "summary empty", "deeply nested"])
+def test_import_text_refuses_a_malformed_result(server, case):
+    s = make_session(server, "birotor")
+    try:
+        text = "[" * 100_000 if case == "deeply nested" else json.dumps(_broken_results()[case])
+        before = s.settings.to_dict()
+        assert not s.import_text(text, filename="result.json")
+        assert s.message.startswith("import: ") and s.settings.to_dict() == before
+    finally:
+        s.close()
