@@ -17,7 +17,7 @@ from typing import Callable
 
 import numpy as np
 
-from models.plant import Divergence, Plant, divergence_reason
+from models.plant import Divergence, IntegratorFailure, Plant, divergence_reason
 
 
 RK4_STEP = 0.005
@@ -124,6 +124,8 @@ def _where(exc: BaseException) -> str:
 def _ended(exc: Exception) -> tuple[str, str]:
     if isinstance(exc, Cancelled):
         return "cancelled", "cancelled by a newer request"
+    if isinstance(exc, IntegratorFailure):
+        return "failed", f"t = {exc.t:.2f} s: {exc.reason}"
     return "diverged", f"t = {exc.t:.2f} s: {exc.reason}"
 
 

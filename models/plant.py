@@ -21,11 +21,12 @@ as the torque is. ``joint_stop_kinematic`` replaces this by a plain clamp of ang
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.integrate import odeint
+from scipy.integrate import ODEintWarning, odeint
 
 from .model import Model
 
@@ -42,6 +43,10 @@ class Divergence(Exception):
 
     t: float
     reason: str
+
+
+class IntegratorFailure(Divergence):
+    """The ODE solver could not continue: a numerical fault, not the vehicle's motion."""
 
 
 class Plant:
@@ -190,8 +195,18 @@ class Plant:
                 ys = np.array(rows)
             else:
                 f, sat = self._f, self.saturate_array
-                ys = odeint(lambda y, t: f(y.tolist(), sat(law(y)).tolist()), x, seg,
-                            rtol=ODE_RTOL, atol=ODE_ATOL, mxstep=5000)
+                with warnings.catch_warnings():  # its warning only says "see full_output"
+                    warnings.simplefilter("ignore", ODEintWarning)
+                    ys, info = odeint(lambda y, t: f(y.tolist(), sat(law(y)).tolist()), x,
+                                      seg, rtol=ODE_RTOL, atol=ODE_ATOL, mxstep=5000,
+                                      full_output=True)
+                if info["message"] != "Integration successful.":
+                    exc = IntegratorFailure(float(seg[0]), (
+                        f"the integrator (LSODA) gave up before t = {seg[-1]:.2f} s: "
+                        f"{info['message'].replace(' (perhaps wrong Dfun type)', '')} The closed loop is too stiff or too fast to "
+                        "integrate at rtol 1e-8 (extreme weights or gains?)"))
+                    exc.states = out[:i + 1]  # type: ignore[attr-defined]
+                    raise exc
             out[i + 1:j + 1] = ys[1:]
             x = ys[-1].tolist()
             start, i = i, j

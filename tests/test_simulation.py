@@ -127,3 +127,13 @@ def test_numerical_error_inside_a_step_ends_the_run_with_where_it_happened():
     assert "t = 0.15 s" in res.reason and "ValueError: math domain error" in res.reason
     assert "test_simulation.py" in res.reason
     assert res.t[-1] == pytest.approx(0.15)  # the states before the fault are kept
+
+
+def test_integrator_giving_up_is_a_failure_not_a_divergence():
+    # Q = 1e10 on every quadrotor state: a closed loop LSODA cannot follow at rtol 1e-8.
+    r = run(Scenario.from_dict({"model": "quadrotor", "weights": {"Q": [1e10] * 12},
+                                "initial": {"theta": 5.0}, "duration": 4.0}))
+    assert r.status == "failed"
+    assert "integrator (LSODA) gave up" in r.reason and "Excess work done" in r.reason
+    assert "Dfun" not in r.reason
+    assert 0 < r.sim.t[-1] < 4.0 and np.all(np.isfinite(r.sim.x))
