@@ -113,7 +113,8 @@ def _optional_groups() -> dict[str, Callable[..., dict[str, float]]]:
         pass
     else:
         extra["mpc"] = mpc_bench
-    for module, name in (("workbench.plan_bench", "planner"), ("workbench.gui_bench", "gui")):
+    for module, name in (("workbench.plan_bench", "planner"), ("workbench.gui_bench", "gui"),
+                         ("workbench.load_bench", "load"), ("workbench.fuzz_bench", "fuzz")):
         try:
             mod = __import__(module, fromlist=["run"])
         except ImportError:
