@@ -103,6 +103,8 @@ class WorkbenchApp:
         self.store = SessionStore()
         self.restore_timeout_s = restore_timeout_s
         self._sessions: dict[int, Session] = {}
+        self._gone: set[int] = set()
+        """Clients that disconnected before their session was registered."""
         self._lock = threading.Lock()
         server.gui.configure_theme(control_width="medium", show_share_button=False)
         server.scene.add_grid("/grid", width=24.0, height=24.0, cell_size=0.5,
@@ -150,13 +152,26 @@ class WorkbenchApp:
 
     def _connect(self, client: Any) -> None:
         token, saved = self._restore(client)
+        with self._lock:
+            if client.client_id in self._gone:  # the tab closed while we read its storage
+                self._gone.discard(client.client_id)
+                return
         session = Session(gui=client.gui, scene=client.scene, client=client,
                           settings=copy.deepcopy(saved.settings) if saved else None,
                           on_saved=lambda s: self.store.save(s.token, s),
                           name=f"client{client.client_id}")
         session.token = token
         with self._lock:
-            self._sessions[client.client_id] = session
+            # viser runs connect and disconnect callbacks in its thread pool: a tab that
+            # closes while this one builds its session has already been "disconnected"
+            # (with nothing to drop), and the session would live forever.
+            gone = client.client_id in self._gone
+            self._gone.discard(client.client_id)
+            if not gone:
+                self._sessions[client.client_id] = session
+        if gone:
+            session.close()
+            return
         if saved is not None and saved.result is not None:
             session.restore(session.settings, result=saved.result, partner=saved.partner)
             session.show_message("resumed your previous session")
@@ -167,6 +182,8 @@ class WorkbenchApp:
     def _disconnect(self, client: Any) -> None:
         with self._lock:
             session = self._sessions.pop(client.client_id, None)
+            if session is None:  # still connecting: _connect drops it when it sees this
+                self._gone.add(client.client_id)
         if session is not None:
             session.close()
             self.store.save(session.token, session)
