@@ -159,6 +159,17 @@ def metrics_markdown(results: Sequence[Any], labels: Sequence[str], states: Sequ
     return "\n\n".join(blocks)
 
 
+def run_weights_markdown(results: Sequence[Any], labels: Sequence[str], run: int) -> str:
+    """The weights each shown result was computed with (the sliders' note follows the
+    sliders at once; this follows the results), tagged with the session's run count."""
+    lines = [f"*run {run}*"]
+    for r, label in zip(results, labels):
+        q = ", ".join(f"{v:g}" for v in np.diag(r.Q))
+        rr = ", ".join(f"{v:g}" for v in np.diag(r.R))
+        lines.append(f"{label}: Q = diag({q}), R = diag({rr})")
+    return "  \n".join(lines)
+
+
 class Panels:
     """All GUI elements of one session, and the glue from them to the session."""
 
@@ -230,6 +241,7 @@ class Panels:
         with self.results_panel.add_tab("Response"):
             self.plot = ResponsePlot(gui)
             self.metrics = gui.add_markdown("*no result yet*")
+            self.run_weights = gui.add_markdown("")
             self.signals_folder = gui.add_folder("Signals plotted", expand_by_default=False)
         with self.results_panel.add_tab("Planner"):
             self.planner_md = gui.add_markdown("*regenerate the graph to plan*")
@@ -645,6 +657,9 @@ class Panels:
         self.plot.update(results, labels, signals)
         states = [n for n in signals if any(n in r.model.state_names for r in results)]
         self.metrics.content = metrics_markdown(results, labels, states)
+        marker = run_weights_markdown(results, labels, self.s.runs_done)
+        if self.run_weights.content != marker:
+            self.run_weights.content = marker
 
     def show_planner(self) -> None:
         ps = self.s.planner
