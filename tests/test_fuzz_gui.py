@@ -379,10 +379,6 @@ def _broken_results() -> dict[str, dict]:
     }
 
 
-@pytest.mark.xfail(strict=True, reason="open (workbench/gui/session.py, not this change): "
-                   "result_from_dict does not check a result's shape, and import_text catches "
-                   "only JSONDecodeError (the Import button's read_upload stops deep nesting and "
-                   "huge integers, not a malformed result)")
 @pytest.mark.parametrize("case", ["t shorter than the states", "states shorter than t",
                                   "metrics not tables", "summary empty", "deeply nested"])
 def test_import_text_refuses_a_malformed_result(server, case):

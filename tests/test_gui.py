@@ -408,3 +408,16 @@ def test_serve_binds_localhost_and_reports_busy_port(capsys):
     assert (args.host, args.port) == ("127.0.0.1", 8080)
     with pytest.raises(models.ConfigError, match="--port"):
         start(port=70000)
+
+
+@pytest.mark.parametrize("control, field", [("model", "model"), ("controller", "controller")])
+def test_unknown_dropdown_value_is_refused_by_name(session, control, field):
+    # A browser can send any string for a dropdown; viser does not check it.
+    before = session.settings.to_dict()
+    handle = getattr(session.panels, control)
+    handle._impl.value = "hexacopter"  # what an incoming update writes, options unchecked
+    for cb in handle._impl.update_cb:
+        cb(type("Event", (), {"client": None, "target": handle, "client_id": None})())
+    session.wait_idle(30)
+    assert session.message.startswith(f"{field}:") and "not one of" in session.message
+    assert session.settings.to_dict() == before

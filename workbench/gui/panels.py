@@ -352,11 +352,13 @@ class Panels:
     # -- callbacks --------------------------------------------------------------------
     def _wire(self) -> None:
         S = self.s
+        # An unknown title (a client can send any string) passes through as itself, so the
+        # setter refuses it with the allowed names.
         self.model.on_update(lambda e: S.change(lambda s: s.set_model(
-            MODEL_BY_TITLE[e.target.value])))
+            MODEL_BY_TITLE.get(e.target.value, e.target.value))))
         self.preset.on_update(lambda e: S.change(lambda s: s.set_choice("preset", e.target.value)))
         self.controller.on_update(lambda e: S.change(lambda s: s.set_choice(
-            "controller", st.CONTROLLER_LABELS[e.target.value])))
+            "controller", st.CONTROLLER_LABELS.get(e.target.value, e.target.value))))
         self.compare.on_update(lambda e: S.change(lambda s: setattr(s, "compare",
                                                                     bool(e.target.value))))
         self.reset.on_click(lambda e: S.change(lambda s: s.reset_weights(), resync=True))

@@ -199,6 +199,7 @@ def result_from_dict(data: Mapping[str, Any]) -> engine.Result:
         Q = np.diag(col(data["weights"]["Q"]))
         R = np.diag(col(data["weights"]["R"]))
         gain = None if data.get("gain") is None else np.array(data["gain"], float)
+        _check_result_shape(model, t, x, u, data["metrics"], data["summary"])
         return engine.Result(scn, model, sim, x_ref, u_e, Q, R, gain, dict(data["metrics"]),
                              dict(data["summary"]), float(data.get("wall_time_s", 0.0)),
                              solver=dict(data.get("solver", {})))
@@ -207,6 +208,33 @@ def result_from_dict(data: Mapping[str, Any]) -> engine.Result:
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise ConfigError("result", f"not a workbench result: {type(exc).__name__}: {exc}"
                           ) from None
+
+
+_METRIC_KEYS = ("overshoot_pct", "settling_time", "steady_state_error_pct")
+_SUMMARY_KEYS = ("cost_integral", "thrust_effort")
+
+
+def _check_result_shape(model: models.Model, t: np.ndarray, x: np.ndarray, u: np.ndarray,
+                        metrics: Any, summary: Any) -> None:
+    """What the panels read from a result is there, of one length, numbers or null."""
+    if t.ndim != 1 or len(t) < 1 or x.shape[0] != len(t) or u.shape[0] != len(t):
+        raise ConfigError("result", f"t has {t.size} samples, states {x.shape[0]}, inputs "
+                          f"{u.shape[0]}: they must be of one length ≥ 1")
+    if not isinstance(metrics, Mapping) or not isinstance(summary, Mapping):
+        raise ConfigError("result", "metrics and summary must be tables")
+    for name in model.state_names:
+        entry = metrics.get(name)
+        if not isinstance(entry, Mapping) or any(
+                k not in entry or not _number_or_none(entry[k]) for k in _METRIC_KEYS):
+            raise ConfigError(f"result.metrics.{name}",
+                              f"needs {', '.join(_METRIC_KEYS)} as numbers or null")
+    for key in _SUMMARY_KEYS:
+        if not _number_or_none(summary.get(key, "missing")):
+            raise ConfigError(f"result.summary.{key}", "must be a number or null")
+
+
+def _number_or_none(v: Any) -> bool:
+    return v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
 def _json_default(value: Any) -> Any:
@@ -595,6 +623,9 @@ class Session:
                     data = json.loads(text)
                 except json.JSONDecodeError as exc:
                     raise ConfigError("file", f"{filename} is not valid JSON: {exc}") from None
+                except (RecursionError, ValueError) as exc:  # nesting / digits beyond limits
+                    raise ConfigError("file", f"{filename} is not a workbench file: "
+                                      f"{type(exc).__name__}") from None
             settings = Settings.from_dict(data)
             result = partner = None
             if isinstance(data, Mapping) and isinstance(data.get("result"), Mapping):
