@@ -75,3 +75,36 @@ def pytest_sessionfinish(session, exitstatus):
         Path(target).write_text(json.dumps({"fuzz_cases": _FUZZ.cases,
                                             "fuzz_failures": _FUZZ.failures,
                                             "fuzz_slowest_case_s": round(_FUZZ.slowest, 3)}))
+
+
+# -- in-process GUI sessions (test_gui.py, test_fuzz_gui.py) ----------------------------------
+_session_count = iter(range(100_000))
+
+
+@pytest.fixture(scope="module")
+def server():
+    """A real viser server on 127.0.0.1 (free port); sessions put their elements on it."""
+    viser = pytest.importorskip("viser")
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+def make_session(server, model: str = "birotor_appendage", *, duration: float | None = None,
+                 debounce_s: float = 0.005, **kw):
+    """A browser-less Session on ``server`` with its first run done."""
+    from workbench.gui.session import Session
+    from workbench.gui.settings import Settings, default_scenario
+
+    n = next(_session_count)
+    settings = kw.pop("settings", None)
+    if settings is None:
+        scn = default_scenario(model)
+        if duration is not None:
+            scn["duration"] = duration
+        settings = Settings(scenario=scn)
+    s = Session(gui=server.gui, scene=server.scene, settings=settings, prefix=f"/t{n}",
+                name=f"test{n}", debounce_s=debounce_s, **kw)
+    s.request_run()
+    assert s.wait_idle(60), "the first run did not finish"
+    return s

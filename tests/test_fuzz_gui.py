@@ -24,11 +24,12 @@ import models
 from models import ConfigError
 from workbench import Scenario
 from workbench.gui import settings as gs
-from workbench.gui.settings import Settings, default_scenario
+from workbench.gui.settings import Settings
 
 viser = pytest.importorskip("viser")
 
-from workbench.gui.session import Session  # noqa: E402
+from conftest import make_session as shared_session  # noqa: E402
+
 
 FUZZ = dict(deadline=None, derandomize=True, database=None,
             suppress_health_check=[HealthCheck.too_slow,
@@ -143,25 +144,8 @@ def test_settings_refuse_or_accept_in_range(fuzz, ops):
 
 
 # -- the panels of a live (in-process) session ----------------------------------------------
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-_count = iter(range(10_000))
-
-
-def make_session(server, model="birotor_appendage") -> Session:
-    n = next(_count)
-    scn = default_scenario(model)
-    scn["duration"] = 2.0  # keep each re-run short
-    s = Session(gui=server.gui, scene=server.scene, settings=Settings(scenario=scn),
-                prefix=f"/fz{n}", name=f"fuzz{n}", debounce_s=0.0)
-    s.request_run()
-    assert s.wait_idle(60)
-    return s
+def make_session(server, model="birotor_appendage"):
+    return shared_session(server, model, duration=2.0, debounce_s=0.0)  # short re-runs
 
 
 @pytest.fixture(scope="module")

@@ -22,30 +22,13 @@ viser = pytest.importorskip("viser")
 from workbench import cli  # noqa: E402
 from workbench.gui import scene as gs  # noqa: E402
 from workbench.gui.app import WorkbenchApp  # noqa: E402
-from workbench.gui.session import Session, Worker  # noqa: E402
-from workbench.gui.settings import Settings, default_scenario, transfer  # noqa: E402
+from workbench.gui.session import Worker  # noqa: E402
+from workbench.gui.settings import transfer  # noqa: E402
 
 import models  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-_count = iter(range(10_000))
-
-
-def make_session(server, model: str = "birotor_appendage", **kw) -> Session:
-    n = next(_count)
-    settings = kw.pop("settings", None) or Settings(scenario=default_scenario(model))
-    s = Session(gui=server.gui, scene=server.scene, settings=settings, prefix=f"/t{n}",
-                name=f"test{n}", debounce_s=0.005, **kw)
-    s.request_run()
-    assert s.wait_idle(60), "the first run did not finish"
-    return s
+from conftest import make_session  # noqa: E402
 
 
 @pytest.fixture
