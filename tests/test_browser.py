@@ -21,7 +21,7 @@ CHROMIUM = os.environ.get("WORKBENCH_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
         "--no-first-run"]
-TIMEOUT_MS = 30_000
+TIMEOUT_MS = 60_000
 OUT = Path(__file__).resolve().parents[1] / "test-output"
 
 

@@ -103,8 +103,9 @@ def test_bench_json_lqr_keys():
     assert all(isinstance(v, float) for v in figures.values())
 
 
-def _serve_output(*args: str, wait_for: str) -> tuple[str, str]:
-    """Start ``workbench serve`` in a subprocess, read until ``wait_for`` shows, stop it."""
+def _serve_output(*args: str, wait_for: tuple[str, ...]) -> tuple[str, str]:
+    """Start ``workbench serve`` in a subprocess, read until every ``wait_for`` text has
+    shown (on either stream), stop it."""
     import selectors
     import time
 
@@ -118,10 +119,12 @@ def _serve_output(*args: str, wait_for: str) -> tuple[str, str]:
     sel.register(proc.stderr, selectors.EVENT_READ, "stderr")
     deadline = time.monotonic() + 60
     try:
-        while wait_for not in out["stdout"] + out["stderr"] and time.monotonic() < deadline:
-            for key, _ in sel.select(timeout=1.0):
-                line = key.fileobj.readline()
-                out[key.data] += line
+        linger = None  # read 1 s more once everything has shown: what follows counts too
+        while time.monotonic() < deadline and (linger is None or time.monotonic() < linger):
+            for key, _ in sel.select(timeout=0.2):
+                out[key.data] += key.fileobj.readline()
+            if linger is None and all(w in out["stdout"] + out["stderr"] for w in wait_for):
+                linger = time.monotonic() + 1.0
     finally:
         proc.terminate()
         proc.wait(timeout=30)
@@ -134,9 +137,10 @@ def test_serve_says_clearly_when_it_is_reachable_from_other_machines():
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("example.org")
     assert "ssh -L 8080:127.0.0.1:8080" in exposure_warning("0.0.0.0", 8080)
-    stdout, stderr = _serve_output("--host", "0.0.0.0", "--port", "0", wait_for="WARNING")
+    stdout, stderr = _serve_output("--host", "0.0.0.0", "--port", "0",
+                                   wait_for=("Ctrl-C stops", "ssh -L"))
     assert "other machines can connect" in stdout
     assert "WARNING: the workbench is bound to 0.0.0.0" in stderr and "ssh -L" in stderr
-    stdout, stderr = _serve_output("--port", "0", wait_for="Ctrl-C")
+    stdout, stderr = _serve_output("--port", "0", wait_for=("Ctrl-C stops",))
     assert "bound to 127.0.0.1: only this machine can connect" in stdout
     assert "WARNING" not in stderr
