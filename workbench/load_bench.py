@@ -30,7 +30,9 @@ Also: ``load_paced_latency_ms_p50`` / ``_p95`` (then each session one change a s
 staggered: a lighter, steadier load, same goal), ``load_reruns`` and ``load_reruns_per_s``
 (closed loop), ``load_server_cpu_ms_per_rerun`` (from ``/proc/<pid>/stat``),
 ``load_client_cpu_ms_per_rerun`` (this process), ``load_missed`` (no result in 30 s),
-``load_rss_mib_idle`` / ``_connected`` / ``_after_disconnect``, ``load_connect_s``,
+``load_rss_mib_idle`` / ``_connected`` / ``_after_disconnect``, ``load_rss_mib_children``
+(the server's child processes, e.g. its engine workers, after the closed loop: the other
+RSS figures are the server process alone), ``load_connect_s``,
 ``load_machine_loadavg`` (before starting: other work on the machine shows in the figures).
 
 The server runs every session's engine in threads of one process, which share the GIL:
@@ -245,6 +247,30 @@ class ServerProcess:
                 return int(line.split()[1]) / 1024.0
         return float("nan")
 
+    def descendants(self) -> list[int]:
+        """Pids of the server's child processes and theirs (engine workers, forkserver)."""
+        children: dict[int, list[int]] = {}
+        for stat in Path("/proc").glob("[0-9]*/stat"):
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+                children.setdefault(ppid, []).append(int(stat.parent.name))
+        out, todo = [], [self.proc.pid]
+        while todo:
+            for pid in children.get(todo.pop(), []):
+                out.append(pid)
+                todo.append(pid)
+        return out
+
+    def children_rss_mib(self) -> float:
+        """Total RSS of :meth:`descendants` (0 when the engine runs in the server)."""
+        total = 0.0
+        for pid in self.descendants():
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+                    if line.startswith("VmRSS:"):
+                        total += int(line.split()[1]) / 1024.0
+        return total
+
     def cpu_s(self) -> float:
         fields = Path(f"/proc/{self.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
@@ -388,6 +414,7 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
             f"load_rss_mib_{target}": readings[target],
             "memory_growth_ratio": readings[target] / readings[first],
         })
+        out["load_rss_mib_children"] = server.children_rss_mib()
         p95 = out["load_latency_ms_p95"]
         say(f"  {reruns} re-runs in {elapsed:.1f} s ({out['load_reruns_per_s']:.1f}/s); CPU per "
             f"re-run: server {out['load_server_cpu_ms_per_rerun']:.0f} ms, the 8 clients "
@@ -413,6 +440,8 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
         say(f"memory: RSS {readings[first]:.0f} MiB after {first} re-runs, "
             f"{readings[target]:.0f} MiB after {target}: growth ratio "
             f"{out['memory_growth_ratio']:.3f}")
+        say(f"  child processes of the server (engine workers, forkserver): RSS "
+            f"{out['load_rss_mib_children']:.0f} MiB in total after the closed loop")
     finally:
         for s in sessions:
             with contextlib.suppress(Exception):

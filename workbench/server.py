@@ -7,7 +7,9 @@ viser moves to the next free one and this says which.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ipaddress
+import os
 import sys
 import time
 from typing import Any
@@ -16,10 +18,13 @@ from models import ConfigError
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
+DEFAULT_ENGINE_PROCESSES = 2
+ENGINE_PROCESSES_ENV = "WORKBENCH_ENGINE_PROCESSES"
+"""Overrides ``serve``'s default for ``--engine-processes`` (e.g. 0 to compare benches)."""
 
 
-def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool = False
-          ) -> tuple[Any, Any]:
+def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool = False,
+          engine_processes: int = 0) -> tuple[Any, Any]:
     """Start a viser server with the workbench on it; returns ``(server, app)``.
 
     Parameters
@@ -29,11 +34,18 @@ def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool =
     port : int
         Preferred port (0: any free one); a busy port is replaced by the next free one,
         read back with ``server.get_port()``.
+    engine_processes : int
+        Worker processes for the sessions' engine runs (``workbench serve``: 2); 0 runs
+        them in the server's threads (the default here: in-process tests stay light).
     """
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
         raise ConfigError("--port", f"must be a whole number in [0, 65535], got {port!r}")
     if not isinstance(host, str) or not host:
         raise ConfigError("--host", "must be a host name or address, e.g. 127.0.0.1")
+    if isinstance(engine_processes, bool) or not isinstance(engine_processes, int) or \
+            not 0 <= engine_processes <= 64:
+        raise ConfigError("--engine-processes", "must be a whole number in [0, 64], got "
+                          f"{engine_processes!r}")
     import viser
 
     from .gui import WorkbenchApp
@@ -44,7 +56,7 @@ def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool =
     except OSError as exc:
         raise ConfigError("--host", f"cannot listen on {host}:{port}: {exc.strerror or exc}"
                           ) from None
-    return server, WorkbenchApp(server)
+    return server, WorkbenchApp(server, engine_processes=engine_processes)
 
 
 def is_loopback(host: str) -> bool:
@@ -66,7 +78,8 @@ def exposure_warning(host: str, port: int) -> str:
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
-    server, app = start(host=args.host, port=args.port)
+    server, app = start(host=args.host, port=args.port,
+                        engine_processes=args.engine_processes)
     port = server.get_port()
     if args.port not in (0, port):
         print(f"port {args.port} is busy; using port {port} instead", file=sys.stderr)
@@ -89,10 +102,17 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 
 def add_serve_parser(subparsers: Any) -> None:
-    """Add ``workbench serve [--host 127.0.0.1] [--port 8080]``."""
+    """Add ``workbench serve [--host 127.0.0.1] [--port 8080] [--engine-processes 2]``."""
     p = subparsers.add_parser("serve", help="start the browser workbench (viser)")
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="interface to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT,
                    help="port (default 8080; a busy port moves to the next free one)")
+    default = DEFAULT_ENGINE_PROCESSES
+    with contextlib.suppress(ValueError):
+        default = int(os.environ.get(ENGINE_PROCESSES_ENV, default))
+    p.add_argument("--engine-processes", type=int, default=default, metavar="N",
+                   help="worker processes for the engine runs of the sessions (default "
+                   f"{DEFAULT_ENGINE_PROCESSES}, or ${ENGINE_PROCESSES_ENV}; 0: in the "
+                   "server process)")
     p.set_defaults(func=_cmd_serve)

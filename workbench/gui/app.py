@@ -96,10 +96,21 @@ class WorkbenchApp:
     server : viser.ViserServer
     restore_timeout_s : float
         How long to wait for a browser's localStorage when it connects.
+    engine_processes : int
+        Worker processes for the engine part of the sessions' re-runs (a
+        :class:`~workbench.runner.EnginePool`, started now, stopped by :meth:`stop`);
+        0 runs the engine in the sessions' threads (in-process tests).
     """
 
-    def __init__(self, server: Any, *, restore_timeout_s: float = 2.0) -> None:
+    def __init__(self, server: Any, *, restore_timeout_s: float = 2.0,
+                 engine_processes: int = 0) -> None:
         self.server = server
+        self.engine_pool = None
+        if engine_processes > 0:
+            from ..runner import EnginePool
+
+            self.engine_pool = EnginePool(engine_processes)
+            self.engine_pool.warm()
         self.store = SessionStore()
         self.restore_timeout_s = restore_timeout_s
         self._sessions: dict[int, Session] = {}
@@ -159,7 +170,7 @@ class WorkbenchApp:
         session = Session(gui=client.gui, scene=client.scene, client=client,
                           settings=copy.deepcopy(saved.settings) if saved else None,
                           on_saved=lambda s: self.store.save(s.token, s),
-                          name=f"client{client.client_id}")
+                          name=f"client{client.client_id}", engine_pool=self.engine_pool)
         session.token = token
         with self._lock:
             # viser runs connect and disconnect callbacks in its thread pool: a tab that
@@ -192,3 +203,5 @@ class WorkbenchApp:
         self.animator.stop()
         for session in self.live_sessions():
             session.close()
+        if self.engine_pool is not None:
+            self.engine_pool.close()  # runs still in flight finish in their threads

@@ -315,12 +315,17 @@ class Session:
         Scene-node name prefix, unique per session on a shared scene.
     on_saved
         Called with the session after each good result (the app's session store).
+    engine_pool
+        A :class:`~workbench.runner.EnginePool` (or anything with its ``run``): the
+        engine part of re-runs goes to its worker processes, off this process's GIL.
+        None: ``engine.run`` in the owner thread.
     """
 
     def __init__(self, *, gui: Any, scene: Any, client: Any = None,
                  settings: Settings | None = None, prefix: str = "/wb",
                  on_saved: Callable[["Session"], None] | None = None,
-                 debounce_s: float = 0.025, name: str = "session") -> None:
+                 debounce_s: float = 0.025, name: str = "session",
+                 engine_pool: Any = None) -> None:
         from .panels import Panels
         from .scene import SceneView
 
@@ -342,6 +347,7 @@ class Session:
         self._quiet = 0
         self._notice: tuple[str, str] = ("", "info")
         self._on_saved = on_saved
+        self.engine_pool = engine_pool
         self.worker = Worker(f"workbench-{name}", on_error=self._job_failed,
                              on_finished=self._job_finished, debounce_s=debounce_s)
         with self.lock:
@@ -447,16 +453,16 @@ class Session:
     def _compute(self, main: dict, partner: Callable[[], dict] | None,
                  cancel: threading.Event, changed_at: float,
                  notice: tuple[str, str] = ("", "info")) -> RunOutcome:
+        run = engine.run if self.engine_pool is None else self.engine_pool.run
         scn = Scenario.from_dict(main)
         share = 0.5 if partner is not None else 1.0
         progress = self.panels.progress_reporter(scale=share)
-        result = engine.run(scn, cancel=cancel, progress=progress)
+        result = run(scn, cancel=cancel, progress=progress)
         other, error = None, ""
         if partner is not None and not cancel.is_set():
             try:
                 progress = self.panels.progress_reporter(scale=share, offset=share)
-                other = engine.run(Scenario.from_dict(partner()), cancel=cancel,
-                                   progress=progress)
+                other = run(Scenario.from_dict(partner()), cancel=cancel, progress=progress)
             except (ConfigError, ImportError) as exc:
                 error = describe_error(exc)
         return RunOutcome(result, other, error, changed_at, notice)
