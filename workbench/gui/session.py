@@ -681,9 +681,7 @@ class Session:
                            lambda value: self._deliver_planner(kind, value, show))
 
     def _map(self, p: Mapping[str, Any]) -> Any:
-        from .. import planning
-
-        omap = planning.load_map(p["map"])
+        omap = _shipped_map(p["map"])
         if p.get("start") is not None or p.get("goal") is not None:
             omap = omap.with_points(start=p.get("start"), goal=p.get("goal"))
         return omap
@@ -697,7 +695,7 @@ class Session:
         if cover is None or self.planner.key != key:
             from .. import planning
 
-            cover, _ = planning.plan(planning.load_map(p["map"]), seed=int(p["seed"]))
+            cover, _ = planning.plan(_shipped_map(p["map"]), seed=int(p["seed"]))
         return omap, cover, planner.plan_path(cover, start=omap.start, goal=omap.goal), key
 
     def _fly_job(self, p: Mapping[str, Any], cancel: threading.Event) -> dict:
@@ -778,6 +776,13 @@ class _Quiet:
     def __exit__(self, *exc: Any) -> None:
         self.session._quiet -= 1
         self.session.lock.release()
+
+
+def _shipped_map(name: Any) -> Any:
+    """The map a browser chose: a shipped name, never a path (settings check it too)."""
+    from planner.maps import load_shipped_map
+
+    return load_shipped_map(name)
 
 
 def _same_scenario(scenario: Mapping[str, Any], result: engine.Result) -> bool:
