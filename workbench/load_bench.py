@@ -35,10 +35,12 @@ staggered: a lighter, steadier load, same goal), ``load_reruns`` and ``load_reru
 RSS figures are the server process alone), ``load_connect_s``,
 ``load_machine_loadavg`` (before starting: other work on the machine shows in the figures).
 
-The server runs every session's engine in threads of one process, which share the GIL:
-under the closed loop it kept 1.0–1.7 of the 2 cores busy (``load_server_cpu_ms_per_rerun``
-× ``load_reruns_per_s``), so the mean latency is about 8 × the CPU time of one re-run over
-that, more than the goal allows for an LQR run of about 80 ms.
+``serve`` runs the engine part of every re-run in two worker processes
+(:mod:`workbench.runner`; ``load_workers_cpu_ms_per_rerun``), the GUI side (figures,
+messages, playback) in the server's threads. With the engine in the server's threads
+(``serve --engine-processes 0``), the GIL kept the closed loop to about one core and p95
+was 540–640 ms; with the workers, about 250 ms on a quiet machine. When other work already
+fills both cores the workers gain nothing: the figures depend on the machine's load.
 """
 
 from __future__ import annotations
@@ -271,6 +273,15 @@ class ServerProcess:
                         total += int(line.split()[1]) / 1024.0
         return total
 
+    def children_cpu_s(self) -> float:
+        """CPU time (s) of the live :meth:`descendants` (the engine workers)."""
+        total = 0.0
+        for pid in self.descendants():
+            with contextlib.suppress(OSError, ValueError, IndexError):
+                fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+                total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        return total
+
     def cpu_s(self) -> float:
         fields = Path(f"/proc/{self.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
@@ -397,9 +408,10 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
 
         say(f"closed loop: each session sets Q·{WEIGHT} (LQR, {MODEL}, 10 s) and waits for "
             "that result before the next change")
-        cpu0, client0 = server.cpu_s(), time.process_time()
+        cpu0, client0, work0 = server.cpu_s(), time.process_time(), server.children_cpu_s()
         readings, elapsed = _closed_loop(sessions, server, (first, target), time_cap, say)
         cpu, client_cpu = server.cpu_s() - cpu0, time.process_time() - client0
+        workers_cpu = server.children_cpu_s() - work0
         lat = [v for s in sessions for v in s.latencies_ms]
         reruns = len(lat)
         out.update({
@@ -410,6 +422,8 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
             "load_reruns_per_s": reruns / elapsed if elapsed > 0 else 0.0,
             "load_server_cpu_ms_per_rerun": cpu / reruns * 1e3 if reruns else float("nan"),
             "load_client_cpu_ms_per_rerun": client_cpu / reruns * 1e3 if reruns else float("nan"),
+            "load_workers_cpu_ms_per_rerun": (workers_cpu / reruns * 1e3 if reruns
+                                              else float("nan")),
             f"load_rss_mib_{first}": readings[first],
             f"load_rss_mib_{target}": readings[target],
             "memory_growth_ratio": readings[target] / readings[first],
@@ -417,7 +431,8 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
         out["load_rss_mib_children"] = server.children_rss_mib()
         p95 = out["load_latency_ms_p95"]
         say(f"  {reruns} re-runs in {elapsed:.1f} s ({out['load_reruns_per_s']:.1f}/s); CPU per "
-            f"re-run: server {out['load_server_cpu_ms_per_rerun']:.0f} ms, the 8 clients "
+            f"re-run: server {out['load_server_cpu_ms_per_rerun']:.0f} ms + its engine workers "
+            f"{out['load_workers_cpu_ms_per_rerun']:.0f} ms, the 8 clients "
             f"{out['load_client_cpu_ms_per_rerun']:.0f} ms")
         say(f"  latency change → own result: p50 {out['load_latency_ms_p50']:.0f} ms, p95 "
             f"{p95:.0f} ms (goal p95 ≤ {GOAL_P95_MS:.0f} ms: "
