@@ -26,10 +26,12 @@ from workbench.server import start  # noqa: E402
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection")
 
 
-@pytest.fixture(scope="module")
-def served():
+@pytest.fixture(scope="module", params=[0, 2], ids=["engine-in-threads", "engine-workers"])
+def served(request):
+    """The server as tests build it (engine in its threads) and as ``serve`` runs it (the
+    engine in two worker processes: cancellation must cross the process boundary)."""
     with contextlib.redirect_stdout(io.StringIO()):  # viser's banner
-        server, app = start(host="127.0.0.1", port=0)
+        server, app = start(host="127.0.0.1", port=0, engine_processes=request.param)
     try:
         yield app, f"ws://127.0.0.1:{server.get_port()}"
     finally:
