@@ -583,7 +583,8 @@ class MPC:
         if matrix and not _sane(model):
             # Far outside the model's domain (e.g. an LTV stage past a singularity): OSQP
             # would refuse the update and keep its previous matrix, silently.
-            return self._failed(x, "prediction model not finite", t0, t1)
+            return self._finish(self._failed(x, "prediction model not finite"),
+                                t0, t1, t1, t1, 0)
         if matrix:
             qp.set_dynamics(*model)
         qp.set_initial_state(x)
@@ -619,20 +620,22 @@ class MPC:
         if cold:
             solver.update_settings(**self._warm_settings)
         t3 = time.perf_counter()
-        if not ok:
-            return self._failed(x, reason, t0, t1, t2, t3, iters)
-        self._inaccurate += status == "solved inaccurate"
-        return self._finish(self._accept(res, status), t0, t1, t2, t3, iters)
+        if ok:
+            self._inaccurate += status == "solved inaccurate"
+            u = self._accept(res, status)
+        else:
+            u = self._failed(x, reason)
+        return self._finish(u, t0, t1, t2, t3, iters)
 
-    def _failed(self, x: np.ndarray, reason: str, *times: float) -> np.ndarray:
-        """Count a failed step and apply the fallback (spec §12.1)."""
+    def _failed(self, x: np.ndarray, reason: str) -> np.ndarray:
+        """Count a failed step; the fallback input (spec §12.1)."""
         self._failures += 1
         self._reasons[reason] = self._reasons.get(reason, 0) + 1
-        t0, t1, *rest = times
-        return self._finish(self._fallback(x), t0, t1, *(rest or (t1, t1, 0)))
+        return self._fallback(x)
 
     def _finish(self, u: np.ndarray, t0: float, t1: float, t2: float, t3: float,
                 iters: int) -> np.ndarray:
+        """Clip and remember the input; record the step's times (model, update, solve)."""
         u = self._clip(u)
         self._u_prev = u
         t4 = time.perf_counter()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import threading
+import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -113,20 +114,16 @@ def simulate(plant: Plant, controller, x0: np.ndarray, duration: float, *,
 
 def _where(exc: BaseException) -> str:
     """``Type: message (file:line)`` of the innermost frame, for a result's reason."""
-    tb = exc.__traceback__
-    while tb is not None and tb.tb_next is not None:
-        tb = tb.tb_next
-    place = (f" ({Path(tb.tb_frame.f_code.co_filename).name}:{tb.tb_lineno})"
-             if tb is not None else "")
+    frames = traceback.extract_tb(exc.__traceback__)[-1:]
+    place = "".join(f" ({Path(f.filename).name}:{f.lineno})" for f in frames)
     return f"{type(exc).__name__}: {exc}{place}"
 
 
 def _ended(exc: Exception) -> tuple[str, str]:
     if isinstance(exc, Cancelled):
         return "cancelled", "cancelled by a newer request"
-    if isinstance(exc, IntegratorFailure):
-        return "failed", f"t = {exc.t:.2f} s: {exc.reason}"
-    return "diverged", f"t = {exc.t:.2f} s: {exc.reason}"
+    status = "failed" if isinstance(exc, IntegratorFailure) else "diverged"
+    return status, f"t = {exc.t:.2f} s: {exc.reason}"
 
 
 def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):

@@ -201,10 +201,11 @@ class Plant:
                                       seg, rtol=ODE_RTOL, atol=ODE_ATOL, mxstep=5000,
                                       full_output=True)
                 if info["message"] != "Integration successful.":
+                    why = info["message"].replace(" (perhaps wrong Dfun type)", "")  # no Dfun
                     exc = IntegratorFailure(float(seg[0]), (
-                        f"the integrator (LSODA) gave up before t = {seg[-1]:.2f} s: "
-                        f"{info['message'].replace(' (perhaps wrong Dfun type)', '')} The closed loop is too stiff or too fast to "
-                        "integrate at rtol 1e-8 (extreme weights or gains?)"))
+                        f"the integrator (LSODA) gave up before t = {seg[-1]:.2f} s: {why} "
+                        "The closed loop is too stiff or too fast to integrate at rtol 1e-8 "
+                        "(extreme weights or gains?)"))
                     exc.states = out[:i + 1]  # type: ignore[attr-defined]
                     raise exc
             out[i + 1:j + 1] = ys[1:]

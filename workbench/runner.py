@@ -252,7 +252,8 @@ class EnginePool:
                     _ensure_forkserver()
                 self._executor = ProcessPoolExecutor(
                     max_workers=self.processes, mp_context=self._ctx,
-                    initializer=_init_worker, initargs=(self._cancel_flags, self._progress, os.getpid()))
+                    initializer=_init_worker,
+                    initargs=(self._cancel_flags, self._progress, os.getpid()))
             return self._executor
 
     def warm(self) -> None:
