@@ -210,6 +210,7 @@ def weights(model: Model, scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
 
 def setup(scn: Scenario) -> Setup:
     """Resolve a scenario into model, plant, controller and initial state."""
+    scn.validate()  # one check for every field, also for a Scenario built directly
     params = dict(scn.params)
     if scn.controller == "clqr" and models.SPECS[scn.model].appendage_inputs:
         params.setdefault("joint_stop", True)  # the thesis' appendage "hits its limit" (§11.4)

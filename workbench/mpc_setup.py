@@ -9,7 +9,7 @@ from controllers.mpc import MPC, THESIS_MPC, thesis_mpc
 from controllers.weights import spans
 from models import ConfigError, Model
 
-from .scenario import MAX_HORIZON, MAX_ITER, Scenario
+from .scenario import Scenario
 
 _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weights",
                 "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal"}
@@ -41,18 +41,8 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
     for key, target in _MPC_OPTIONS.items():
         if key in scn.mpc:
             kw[target] = scn.mpc[key]
-    if "max_iter" in scn.mpc:
-        v = scn.mpc["max_iter"]
-        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_ITER:
-            raise ConfigError("mpc.max_iter", f"must be a whole number in [1, {MAX_ITER}], "
-                              f"got {v!r}")
-        kw["solver_settings"] = {"max_iter": v}
-    for key, limit in (("Np", MAX_HORIZON), ("Nc", MAX_HORIZON)):
-        if key in kw:
-            v = kw[key]
-            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= limit:
-                raise ConfigError(f"mpc.{key}", f"must be a whole number in [1, {limit}], "
-                                  f"got {v!r}")
+    if "max_iter" in scn.mpc:  # ranges of every [mpc] value: Scenario.validate
+        kw["solver_settings"] = {"max_iter": scn.mpc["max_iter"]}
     if "Nc" in kw and kw["Nc"] > kw.get("Np", table["Np"]):
         raise ConfigError("mpc.Nc", "the control horizon must not exceed Np")
     if "tau_rate_max" in scn.limits:
@@ -60,13 +50,6 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
             raise ConfigError("limits.tau_rate_max", f"{model.name} has no appendage torque")
         kw["tau_rate_max"] = scn.limits["tau_rate_max"]
     scale = scn.mpc.get("scale", {})
-    if not isinstance(scale, dict):
-        raise ConfigError("mpc.scale", "must be a table of scale factors by state/input name")
-    for name, value in scale.items():
-        if name not in model.state_names and name not in model.input_names:
-            raise ConfigError(f"mpc.scale.{name}", f"unknown state or input for {model.name}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value <= 1e6:
-            raise ConfigError(f"mpc.scale.{name}", f"must be a number in (0, 1e6], got {value!r}")
     dx, du = spans(model, {k: float(v) for k, v in scale.items()})
     kw["scale"] = (dx, du)
     controller = thesis_mpc(model, **kw)
