@@ -1,4 +1,4 @@
-"""Linear MPC and adaptive MPC (A-MPC) on OSQP (spec §12, §13).
+"""Linear MPC, adaptive MPC (A-MPC) and nonlinear MPC on OSQP (spec §12, §13).
 
 One sparse QP (:mod:`controllers.qp`) is set up once per controller. Every step then only
 writes numbers into it:
@@ -9,8 +9,11 @@ writes numbers into it:
   term, ZOH-discretized and used over the whole horizon (MATLAB adaptive-MPC semantics,
   spec §13); the new Ad/Bd values are written in place into the constraint matrix's data
   array through a precomputed index map and passed to OSQP with ``update(Ax=...)``;
-* ``mode="ampc_ltv"``: like ``ampc`` but every stage i is re-linearized at the previous
-  plan's (x̂(k+i), û(k+i)) (not in the thesis).
+* ``mode="ampc_ltv"``: every stage i has its own model, the one-sample RK4 map of the
+  nonlinear model linearized at the previous plan's (x̂(k+i), û(k+i)) (not in the thesis);
+* ``mode="nmpc"``: the same stage models, re-linearized along each new plan until the plan
+  stops moving — a sequential QP on the RK4-discretized nonlinear model (not in the
+  thesis). ``ampc_ltv`` is its first iteration.
 
 Each solve is warm-started from the previous solution shifted one stage. A solve that does
 not end "solved" is handled in this order: if hard state bounds are present and
@@ -40,14 +43,27 @@ from models import ConfigError, Model
 from models.parameters import TS
 
 from .lqr import lqr_gain
+from .prediction import expm_batch, rk4_linearize, rk4_rollout, zoh_affine  # noqa: F401
 from .qp import HorizonQP, Layout, reachability
 from .weights import spans
 
-MODES = ("mpc", "ampc", "ampc_ltv")
+MODES = ("mpc", "ampc", "ampc_ltv", "nmpc")
+WEIGHTINGS = ("si", "scaled")
+"""How the tables' weights enter the cost: ``si`` — as the diagonals of Q, R and the rate
+weight on SI variables (the default); ``scaled`` — MATLAB's toolbox convention, each
+weight multiplying its variable divided by a scale factor, inside the square."""
+
+SQP_MAX_ITER = 10
+"""NMPC: at most this many QPs per step."""
+SQP_TOL = 3e-3
+"""NMPC: converged when a QP changes no planned input by more than this (N, N·m)."""
+
+SLACK_WEIGHT = 1e4
+"""Default ρ of the soft bounds: cost per unit of excess (m or rad), per state and stage."""
 
 OSQP_SETTINGS: dict[str, Any] = {
-    "eps_abs": 1e-3,
-    "eps_rel": 1e-3,
+    "eps_abs": 1e-4,
+    "eps_rel": 1e-4,
     "max_iter": 4000,
     "polishing": False,
     "warm_starting": True,
@@ -67,7 +83,7 @@ OSQP_SETTINGS: dict[str, Any] = {
   depend on timing where it binds, so it should not).
 """
 
-COLD_START_SETTINGS: dict[str, Any] = {"eps_abs": 1e-5, "eps_rel": 1e-5, "max_iter": 10000}
+COLD_START_SETTINGS: dict[str, Any] = {"eps_abs": 1e-4, "eps_rel": 1e-4, "max_iter": 10000}
 """Used for a solve without a previous plan (the first step, after an LQR fallback), with
 ``time_limit`` 20·Ts: there is no warm start to lean on and the first move from a disturbed
 start matters most. At 1e-3 OSQP leaves weakly weighted directions far from the optimum
@@ -79,7 +95,7 @@ _INF = math.inf
 
 THESIS_MPC: dict[str, dict[str, Any]] = {
     # Table 6.4 (planar) and Table 6.7 (3-D) [T]; outputs are the full state in model order.
-    # The quadrotors' output weights are not printed: spec §12.3 [R] defaults.
+    # The quadrotors' output weights are not printed: spec §12.3 [R] defaults (φ, θ 10).
     "birotor": {
         "Np": 45, "Nc": 6,
         "u_min": (0.0, 0.0), "u_max": (30.0, 30.0),
@@ -115,72 +131,16 @@ THESIS_MPC: dict[str, dict[str, Any]] = {
         "y_max": (30.0, 30.0, 30.0) + (_PI / 3,) * 5 + (_INF,) * 8,
         "input_weights": (1.0, 1.0, 1.0, 1.0, 0.01, 0.01),
         "input_rate_weights": (0.1, 0.1, 0.1, 0.1, 0.01, 0.01),
-        # [R] φ, θ 10 and every other state 1: the text says only that φ and θ were weighted
-        # more than the others, so Q2 extends Q1's weights with 1 on the appendage. Not the
-        # spec's 0.1 (mirroring Table 6.4): Q2's appendage is torque-rich (±5 N·m on
-        # 0.017 kg·m²), and with 0.1 the MPC swings it past its ±60° bounds (77° from
-        # φ(0) = θ(0) = 10°) while A-MPC's frozen models at such poses diverge and need
-        # hundreds of OSQP iterations a step (experiment mpc_scaling).
+        # Not printed. φ, θ 10 and every other state 1: the text says only that φ and θ were
+        # weighted more, so Q2 extends Q1's weights. Not the spec's 0.1 on the appendage
+        # (mirroring Table 6.4): on SI weights both fly, but with 0.1 the torque-rich
+        # appendage (±5 N·m on 0.017 kg·m²) swings 2–3 times as far under A-MPC (13° against
+        # 5.5° from φ(0) = θ(0) = 10°) and OSQP needs up to 545 iterations from θ(0) = 50°
+        # (experiment mpc_scaling; docs/thesis-notes.md).
         "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0) + (1.0,) * 11,
     },
 }
 """Tables 6.4 and 6.7 as data: horizons (steps), bounds (SI, ±inf: unbounded), weights."""
-
-
-_PS = np.array([[1.0 / math.factorial(4 * b + j) for j in range(1, 4)] for b in range(3)])
-"""Paterson–Stockmeyer coefficients: block b of the Taylor series holds X^(4b+1 … 4b+3)."""
-_PS_DIAG = np.array([1.0 / math.factorial(4 * b) for b in range(3)])
-_C12 = 1.0 / math.factorial(12)
-
-
-def expm_batch(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential of one (d, d) or a stack (N, d, d) of small matrices.
-
-    Scaling and squaring with the degree-12 Taylor polynomial, evaluated by
-    Paterson–Stockmeyer, on ‖M/2^s‖₁ ≤ 1/2 where its truncation error is below 2e-14
-    relative — as accurate as ``scipy.linalg.expm`` on our ZOH blocks. It uses matrix
-    products only, no LAPACK call (whose thread pool can cost milliseconds per call on a
-    busy two-core machine), and treats a stack at once (the LTV horizon).
-    """
-    norm = float(np.abs(M).sum(axis=-2).max()) if M.size else 0.0
-    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
-    lead, dim = M.shape[:-2], M.shape[-1]
-    powers = np.empty(lead + (3, dim, dim))  # X, X², X³
-    X = np.multiply(M, 0.5**s, out=powers[..., 0, :, :])
-    X2 = np.matmul(X, X, out=powers[..., 1, :, :])
-    np.matmul(X2, X, out=powers[..., 2, :, :])
-    X4 = X2 @ X2
-    # All three blocks Σ_j c_{4b+j} X^j (j = 1 … 3) in one product over the power axis.
-    blocks = (_PS @ powers.reshape(lead + (3, dim * dim))).reshape(lead + (3, dim, dim))
-    diag = np.arange(dim)
-    blocks[..., :, diag, diag] += _PS_DIAG[:, None]
-    E = blocks[..., 2, :, :] + _C12 * X4
-    E = blocks[..., 1, :, :] + X4 @ E
-    E = blocks[..., 0, :, :] + X4 @ E
-    for _ in range(s):
-        E = E @ E
-    return E
-
-
-def zoh_affine(A: np.ndarray, B: np.ndarray, d: np.ndarray, Ts: float
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ZOH of ẋ = A x + B u + d: (Ad, Bd, dd), for one model or a stack of them.
-
-    Parameters
-    ----------
-    A : (n, n) or (N, n, n), B : (n, k) or (N, n, k), d : (n,) or (N, n)
-    Ts : float
-        Sample time, s.
-
-    Same block exponential as :func:`models.zoh` (spec §8 item 3), via :func:`expm_batch`.
-    """
-    n, k = B.shape[-2:]
-    block = np.zeros(A.shape[:-2] + (n + k + 1, n + k + 1))
-    block[..., :n, :n] = A
-    block[..., :n, n:n + k] = B
-    block[..., :n, n + k] = d
-    phi = expm_batch(block * Ts)
-    return phi[..., :n, :n], phi[..., :n, n:n + k], phi[..., :n, n + k]
 
 
 @dataclass(frozen=True)
@@ -221,9 +181,10 @@ class MPC:
     Np, Nc : int
         Prediction and control horizons in samples, 1 ≤ Nc ≤ Np.
     output_weights : (n,) sequence
-        w_y per state (C = I), in the scaled model (enter the cost as (w/S_x)²).
+        w_y per state (C = I). With ``weighting="si"`` the diagonal of Q on SI variables;
+        with ``"scaled"`` it multiplies x/S_x inside the square (Q = (w_y/S_x)²).
     input_weights, input_rate_weights : (k,) sequences
-        w_u and w_Δu per input, scaled like the outputs; input weights > 0.
+        w_u and w_Δu per input, entering like the outputs; input weights > 0.
     u_min, u_max : (k,) sequences
         Hard input bounds, SI.
     y_min, y_max : (n,) sequences
@@ -241,17 +202,18 @@ class MPC:
         "outputs"/"all": every bounded state (the toolbox default, spec §9.3).
         Input bounds are always hard (physical).
     slack_weight : float
-        The slack ε of a state's bounds (scaled units: ε = 1 relaxes them by S_x; one per
-        bounded state, shared over the horizon) costs ρ (ε² + ε) with
-        ρ = slack_weight · w_max², w_max the largest weight. The linear part makes the
-        penalty exact. Default 10, not the toolbox's 1e5 (see the code comment: OSQP
-        stalls on penalties that large whenever a soft bound is active).
+        ρ of the soft bounds: cost per unit of excess (m, rad) of a bounded state at a
+        stage, an exact L1 penalty (one slack per state and stage). Default
+        :data:`SLACK_WEIGHT` (1e4): above the multipliers of the tables' bounds, so a
+        bound that can be met is met.
     terminal : bool
-        Add (x(Np) − r)ᵀ P (x(Np) − r) with P from the DARE (4.37) of the hover model.
+        Weight the last predicted state with P from the DARE (4.37) of the hover model
+        instead of Q (default True, as the thesis' cost (4.33)/(4.37) has it).
+    weighting : {"si", "scaled"}
+        See :data:`WEIGHTINGS`.
     scale : (D_x (n,), D_u (k,)) or None
-        Scale factors of spec §10 (positive); None: unscaled (all 1).
-        :func:`thesis_mpc` passes :func:`controllers.weights.spans`.
-    mode : {"mpc", "ampc", "ampc_ltv"}
+        Scale factors of spec §10 (positive), for ``weighting="scaled"`` only.
+    mode : {"mpc", "ampc", "ampc_ltv", "nmpc"}
     Ts : float
         Sample time, s.
     u_e : (k,) sequence, optional
@@ -260,6 +222,8 @@ class MPC:
         Retry a failed solve with the hard state bounds softened (counted as ``softened``).
     solver_settings : mapping, optional
         OSQP settings overriding :data:`OSQP_SETTINGS`.
+    sqp_max_iter, sqp_tol : int, float
+        NMPC only: QPs per step at most, and the input change (SI) below which it stops.
     """
 
     def __init__(self, model: Model, *, Np: int, Nc: int,
@@ -270,12 +234,13 @@ class MPC:
                  x_ref: Sequence[float] | Mapping[str, float],
                  u_target: Sequence[float] | None = None,
                  du_min: Sequence[float] | None = None, du_max: Sequence[float] | None = None,
-                 soft: str | Iterable[str] = "outputs", slack_weight: float = 10.0,
-                 terminal: bool = False,
+                 soft: str | Iterable[str] = "outputs", slack_weight: float = SLACK_WEIGHT,
+                 terminal: bool = True, weighting: str = "si",
                  scale: tuple[Sequence[float], Sequence[float]] | None = None,
                  mode: str = "mpc", Ts: float = TS, u_e: Sequence[float] | None = None,
                  soften_on_infeasible: bool = True,
-                 solver_settings: Mapping[str, Any] | None = None) -> None:
+                 solver_settings: Mapping[str, Any] | None = None,
+                 sqp_max_iter: int = SQP_MAX_ITER, sqp_tol: float = SQP_TOL) -> None:
         if mode not in MODES:
             raise ConfigError("mpc.mode", f"unknown mode {mode!r}; allowed: {', '.join(MODES)}")
         if not (isinstance(Np, (int, np.integer)) and isinstance(Nc, (int, np.integer))
@@ -284,8 +249,14 @@ class MPC:
                               f"Nc={Nc!r}")
         if not (isinstance(Ts, (int, float)) and math.isfinite(Ts) and Ts > 0):
             raise ConfigError("sample_time", f"must be > 0 s, got {Ts!r}")
-        if not (math.isfinite(slack_weight) and slack_weight > 0):
-            raise ConfigError("mpc.slack_weight", f"must be > 0, got {slack_weight!r}")
+        if not (isinstance(sqp_max_iter, (int, np.integer)) and not isinstance(sqp_max_iter, bool)
+                and 1 <= sqp_max_iter <= 100):
+            raise ConfigError("mpc.sqp_max_iter", f"must be a whole number in [1, 100], got "
+                              f"{sqp_max_iter!r}")
+        if isinstance(sqp_tol, bool) or not (isinstance(sqp_tol, (int, float))
+                                             and math.isfinite(sqp_tol) and sqp_tol > 0):
+            raise ConfigError("mpc.sqp_tol", f"must be a number > 0, got {sqp_tol!r}")
+        self.sqp_max_iter, self.sqp_tol = int(sqp_max_iter), float(sqp_tol)
         self.model = model
         self.design = model.design
         self.mode = mode
@@ -312,27 +283,37 @@ class MPC:
         if w_u.min() <= 0 and w_du.min() <= 0:
             raise ConfigError("mpc.input_weights", "every input needs an input weight > 0 "
                               "(or at least a rate weight > 0) for a unique solution")
-        if scale is None:
+        if weighting not in WEIGHTINGS:
+            raise ConfigError("mpc.weighting", f"unknown weighting {weighting!r}; allowed: "
+                              f"{', '.join(WEIGHTINGS)}")
+        if weighting == "si":
+            if scale is not None:
+                raise ConfigError("mpc.scale", "scale factors apply only with weighting = "
+                                  "'scaled' (with 'si' the weights are the cost's diagonals)")
             S_x, S_u = np.ones(n), np.ones(k)
+            self.Qy, self.Ru, self.Rdu = w_y.copy(), w_u.copy(), w_du.copy()
         else:
+            if scale is None:
+                raise ConfigError("mpc.scale", "weighting = 'scaled' needs scale factors "
+                                  "(D_x, D_u)")
             try:
                 S_x, S_u = scale
             except (TypeError, ValueError):
                 raise ConfigError("mpc.scale", "must be a pair (D_x, D_u) of vectors") from None
             S_x = _vector(S_x, states, "mpc.scale.x", positive=True)
             S_u = _vector(S_u, inputs, "mpc.scale.u", positive=True)
+            # MATLAB's toolbox convention: the weight multiplies the scaled variable
+            # inside the square.
+            self.Qy = (w_y / S_x) ** 2
+            self.Ru = (w_u / S_u) ** 2
+            self.Rdu = (w_du / S_u) ** 2
+        self.weighting = weighting
         self.scale = (S_x, S_u)
-        self.Qy = (w_y / S_x) ** 2
-        self.Ru = (w_u / S_u) ** 2
-        self.Rdu = (w_du / S_u) ** 2
         self.weights = {"output": w_y, "input": w_u, "input_rate": w_du}
-        # Slack penalty ρ (ε² + ε), ε in scaled units, ρ = slack_weight × w_max² (the
-        # largest cost coefficient). The L1 part makes it exact (no violation while the
-        # bound can be met and its multiplier is below ρ). Not the toolbox's 1e5 (spec
-        # §9.3): an active soft bound's multipliers grow to ≈ 2ρε + ρ and ADMM needs
-        # thousands of iterations to build duals that large — measured on a disturbed start
-        # (θ̇1 = 8 rad/s against a 3° bound): 7390 iterations with ρ₂ = 1e6 vs 335 with 1e3.
-        rho = float(slack_weight) * max(w_y.max(), w_u.max(), w_du.max()) ** 2
+        if isinstance(slack_weight, bool) or not (
+                isinstance(slack_weight, (int, float)) and math.isfinite(slack_weight)
+                and slack_weight > 0):
+            raise ConfigError("mpc.slack_weight", f"must be a number > 0, got {slack_weight!r}")
         self.slack_weight = float(slack_weight)
 
         self.u_min = _vector(u_min, inputs, "mpc.u_min", allow_inf=True)
@@ -375,8 +356,7 @@ class MPC:
 
         self.layout = Layout(n, k, self.Np, self.Nc, bounded, rate_inputs)
         self.qp = HorizonQP(self.layout, Qy=self.Qy, Ru=self.Ru, Rdu=self.Rdu, P_N=P_N,
-                            slack_scale=S_x[list(bounded)], slack_quadratic=rho,
-                            slack_linear=rho, Ad_mask=Ad_mask, Bd_mask=Bd_mask,
+                            slack_weight=self.slack_weight, Ad_mask=Ad_mask, Bd_mask=Bd_mask,
                             Ad=Ad_h, Bd=Bd_h)
         qp = self.qp
         qp.set_input_bounds(self.u_min, self.u_max)
@@ -521,6 +501,7 @@ class MPC:
         self._t_update: list[float] = []
         self._t_solve: list[float] = []
         self._iters: list[int] = []
+        self._sqp_iters: list[int] = []
         self._failures = 0
         self._reasons: dict[str, int] = {}
         self._fallbacks = {"previous_plan": 0, "lqr": 0, "hold": 0}
@@ -545,67 +526,132 @@ class MPC:
             d = d + B @ self._trim_offset
         return zoh_affine(A, B, d, self.sample_time)
 
-    def _ltv_models(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-stage models along the previous plan (first step: all at (x, u(k−1)))."""
-        Np, n, k = self.Np, self.n, self.k
+    def _guess(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Linearization points (X (Np, n) = x̂(k) … x̂(k+Np−1), U (Np, k)) for the stage
+        models: the previous plan shifted one sample (its first state replaced by the
+        measurement), or, without a plan, u(k−1) held and the states rolled out."""
+        Np, Nc = self.Np, self.Nc
         if self._z is None:
-            xs = np.repeat(x[None], Np, axis=0)
-            us = np.repeat(self._u_prev[None], Np, axis=0)
-        else:
-            X, U, _ = self.qp.unpack(self._z)
-            xs = X.copy()  # X[i] = x̂(k+i) of the previous plan
-            xs[0] = x
-            full = U[np.minimum(np.arange(1, Np + 1), self.Nc - 1)]  # û(k+i) = U_prev[i+1]
-            us = full
-        A = np.empty((Np, n, n))
-        B = np.empty((Np, n, k))
-        d = np.empty((Np, n))
+            U = np.repeat(self._u_prev[None], Np, axis=0)
+            X = np.empty((Np, self.n))
+            X[0] = x
+            X[1:] = rk4_rollout(self.design, x, self._design_input(U[:-1]), self.sample_time)
+            return X, U
+        Xp, Up, _ = self.qp.unpack(self._z)
+        X = np.vstack([x[None], Xp[1:]])  # Xp[i] = x̂(k+i) of the previous plan
+        U = Up[np.minimum(np.arange(1, Np + 1), Nc - 1)]  # û(k+i) = U_prev[i+1]
+        return X, U
+
+    def _design_input(self, U: np.ndarray) -> np.ndarray:
+        """Inputs for the design model (see module doc: its hover at the plant's trim)."""
+        return U + self._trim_offset if self._offset else U
+
+    def _stage_models(self, X: np.ndarray, U: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-stage models of the RK4 map Φ linearized at (X[i], U[i]), in the real input."""
+        Ad, Bd, dd, _ = rk4_linearize(self.design, X, self._design_input(U), self.sample_time)
         if self._offset:
-            us = us + self._trim_offset
-        for i in range(Np):  # the generated Jacobians are scalar code: one call per stage
-            A[i], B[i], d[i] = self.design.affine(xs[i], us[i])
-        if self._offset:
-            d += B @ self._trim_offset
-        return zoh_affine(A, B, d, self.sample_time)  # batched over the stages
+            dd = dd + Bd @ self._trim_offset
+        return Ad, Bd, dd
 
     # -- the controller protocol -----------------------------------------------------------
     def step(self, t: float, x: np.ndarray) -> np.ndarray:
         """The input (k,) to apply now for the measured state x (n,), SI."""
         t0 = time.perf_counter()
         x = np.asarray(x, float)
-        qp = self.qp
-        matrix = self.mode != "mpc"
+        if self.mode == "nmpc":
+            return self._step_sqp(x, t0)
         if self.mode == "ampc":
             model = self.affine_zoh(x, self._u_prev)
         elif self.mode == "ampc_ltv":
-            model = self._ltv_models(x)
+            model = self._stage_models(*self._guess(x))
+        else:
+            model = None
         t1 = time.perf_counter()
-        if matrix and not _sane(model):
+        if model is not None and not _sane(model):
             # Far outside the model's domain (e.g. an LTV stage past a singularity): OSQP
             # would refuse the update and keep its previous matrix, silently.
             return self._finish(self._failed(x, "prediction model not finite"),
                                 t0, t1, t1, t1, 0)
-        if matrix:
+        res, ok, reason, iters, t2 = self._solve(x, model, self._z is None)
+        t3 = time.perf_counter()
+        u = self._accept(res, res.info.status) if ok else self._failed(x, reason)
+        return self._finish(u, t0, t1, t2, t3, iters)
+
+    def _step_sqp(self, x: np.ndarray, t0: float) -> np.ndarray:
+        """NMPC: sequential QP on the RK4-discretized model (Gauss–Newton: the cost is
+        quadratic, so its Hessian is exact; the constraints are re-linearized along the
+        current guess). Starts from the previous plan shifted; stops when a QP moves no input
+        by more than ``sqp_tol`` (SI) or after ``sqp_max_iter`` QPs."""
+        t_model = t_update = t_solve = 0.0
+        X, U = self._guess(x)
+        cold = self._z is None
+        total_iters, n_qp = 0, 0
+        u = None
+        while True:
+            ta = time.perf_counter()
+            model = self._stage_models(X, U)
+            tb = time.perf_counter()
+            t_model += tb - ta
+            if not _sane(model):
+                u = self._failed(x, "prediction model not finite")
+                break
+            warm = None if n_qp == 0 else (res.x.copy(), res.y.copy())
+            res, ok, reason, iters, tc = self._solve(x, model, cold and n_qp == 0, warm=warm)
+            td = time.perf_counter()
+            t_update += tc - tb
+            t_solve += td - tc
+            total_iters += iters
+            n_qp += 1
+            if not ok:
+                u = self._failed(x, reason)
+                break
+            Xn, Un, _ = self.qp.unpack(res.x)
+            U_full = Un[np.minimum(np.arange(self.Np), self.Nc - 1)]
+            step = float(np.abs(U_full - U).max())
+            X = np.vstack([x[None], Xn[:-1]])
+            U = U_full
+            if step <= self.sqp_tol or n_qp >= self.sqp_max_iter:
+                u = self._accept(res, res.info.status)
+                break
+        self._sqp_iters.append(n_qp)
+        t1 = t0 + t_model
+        t2 = t1 + t_update
+        return self._finish(u, t0, t1, t2, t2 + t_solve, total_iters)
+
+    def _solve(self, x: np.ndarray, model: tuple[np.ndarray, ...] | None, cold: bool, *,
+               warm: tuple[np.ndarray, np.ndarray] | None = None):
+        """Write the model (None: keep the hover model), x(0) and u(k−1) into the QP and
+        solve it. Returns (result, usable, reason, OSQP iterations, time after the update).
+
+        Without a previous plan the solve is cold (tighter settings, the soft bounds solved
+        hard first); a failed solve with hard state bounds is retried softened (spec §14.4).
+        """
+        qp, solver = self.qp, self._solver
+        if model is not None:
             qp.set_dynamics(*model)
         qp.set_initial_state(x)
         qp.set_previous_input(self._u_prev)
-        solver = self._solver
-        if matrix:
+        if model is not None:
             solver.update(q=qp.q, l=qp.l, u=qp.u, Ax=qp.A.data)
         else:
             solver.update(q=qp.q, l=qp.l, u=qp.u)
-        cold = self._z is None
+        if warm is None:
+            if cold:
+                warm = qp.initial_guess(x, self._u_prev)
+            else:
+                warm = qp.shift(self._z, self._y)
         if cold:
-            warm = qp.initial_guess(x, self._u_prev)
             solver.update_settings(**self._cold_settings)
-        else:
-            warm = qp.shift(self._z, self._y)
         solver.warm_start(x=warm[0], y=warm[1])
         t2 = time.perf_counter()
-        res = solver.solve(raise_error=False)
-        status, iters = res.info.status, res.info.iter
-        ok = _usable(status, res.x)
-        reason = status if np.all(np.isfinite(res.x)) else "non-finite solution"
+        if cold and self._soft.any():
+            res, iters = self._solve_hard_first(warm)
+        else:
+            res = solver.solve(raise_error=False)
+            iters = res.info.iter
+        ok = _usable(res.info.status, res.x)
+        reason = res.info.status if np.all(np.isfinite(res.x)) else "non-finite solution"
         if not ok and self.soften_on_infeasible and self._hard_bounds():
             # Spec §14.4: e.g. a disturbed start outside the hard box. Solve again with the
             # hard state bounds softened (same exact penalty) and count it.
@@ -613,19 +659,42 @@ class MPC:
             solver.update(u=qp.u)
             solver.warm_start(x=warm[0], y=warm[1])
             res = solver.solve(raise_error=False)
-            status, iters = res.info.status, iters + res.info.iter
-            ok = _usable(status, res.x)
-            self._apply_caps()  # the next step's update(l, u) restores them in OSQP
+            iters += res.info.iter
+            ok = _usable(res.info.status, res.x)
+            self._apply_caps()
+            solver.update(u=qp.u)
             self._softened += ok
         if cold:
             solver.update_settings(**self._warm_settings)
-        t3 = time.perf_counter()
         if ok:
-            self._inaccurate += status == "solved inaccurate"
-            u = self._accept(res, status)
-        else:
-            u = self._failed(x, reason)
-        return self._finish(u, t0, t1, t2, t3, iters)
+            self._inaccurate += res.info.status == "solved inaccurate"
+        return res, ok, reason, iters, t2
+
+    def _solve_hard_first(self, warm: tuple[np.ndarray, np.ndarray]) -> tuple[Any, int]:
+        """A cold solve with soft bounds: first with every slack held at 0.
+
+        From zero duals, ADMM needs hundreds of iterations to split an active soft bound's
+        multiplier between its bound row and its slack (the quadrotors' z ≥ 0 holds with
+        equality at hover: 680 iterations, 22 ms). The hard problem needs a few dozen, and
+        its solution is the soft problem's optimum whenever no slack's cap row is pushed
+        against (every bound multiplier below ρ: the penalty is exact). Otherwise, or if
+        the hard problem is infeasible, the soft problem is solved from there.
+        """
+        qp, solver, L = self.qp, self._solver, self.layout
+        qp.set_slack_caps(np.zeros(len(self.bounded)))
+        solver.update(u=qp.u)
+        res = solver.solve(raise_error=False)
+        iters = res.info.iter
+        self._apply_caps()
+        solver.update(u=qp.u)
+        if _usable(res.info.status, res.x):
+            pushed = res.y[L.r_eps:L.r_eps + L.ne].reshape(L.Np, L.nb)[:, self._soft]
+            if not np.any(pushed > 1e-6):
+                return res, iters
+            warm = (res.x, res.y)
+        solver.warm_start(x=warm[0], y=warm[1])
+        res = solver.solve(raise_error=False)
+        return res, iters + res.info.iter
 
     def _failed(self, x: np.ndarray, reason: str) -> np.ndarray:
         """Count a failed step; the fallback input (spec §12.1)."""
@@ -657,7 +726,7 @@ class MPC:
         self._z, self._y = res.x.copy(), res.y.copy()  # OSQP reuses its buffers
         self._age = 0
         X, U, eps = qp.unpack(self._z)
-        slack = np.maximum(eps, 0.0)
+        slack = np.maximum(eps.max(axis=0), 0.0) if eps.size else np.zeros(0)
         self._violation = np.maximum(self._violation, slack)
         self.last_plan = Plan(X, U, slack, status)
         return U[0].copy()
@@ -692,7 +761,7 @@ class MPC:
         count), ``softened`` (hard bounds relaxed to stay feasible), ``inaccurate``
         ("solved inaccurate", used), ``soft_violation_max`` (largest bound relaxation used,
         SI of its state), ``soft_violation`` (state -> largest relaxation), ``n_var``,
-        ``n_con``, ``nnz_A``, ``scale_x``, ``scale_u``.
+        ``n_con``, ``nnz_A``, ``weighting``, ``scale_x``, ``scale_u``.
         """
         def ms(values: list[float], q: float) -> float | None:
             return float(np.percentile(values, q) * 1e3) if values else None
@@ -711,6 +780,9 @@ class MPC:
             "update_ms_median": ms(self._t_update, 50),
             "iterations_median": float(np.median(self._iters)) if self._iters else None,
             "iterations_max": int(max(self._iters)) if self._iters else None,
+            "sqp_iterations_median": (float(np.median(self._sqp_iters)) if self._sqp_iters
+                                      else None),
+            "sqp_iterations_max": int(max(self._sqp_iters)) if self._sqp_iters else None,
             "failures": self._failures,
             "failure_reasons": dict(self._reasons),
             "fallbacks": dict(self._fallbacks),
@@ -721,6 +793,7 @@ class MPC:
             "n_var": self.layout.n_var,
             "n_con": self.layout.n_con,
             "nnz_A": int(self.qp.A.nnz),
+            "weighting": self.weighting,
             "scale_x": self.scale[0].tolist(),
             "scale_u": self.scale[1].tolist(),
         }
@@ -739,8 +812,9 @@ def _usable(status: str, z: np.ndarray) -> bool:
 def thesis_mpc(model: Model, **overrides: Any) -> MPC:
     """An :class:`MPC` with the thesis' tuning (Tables 6.4/6.7, :data:`THESIS_MPC`).
 
-    Defaults beyond the tables: ``x_ref`` = hover, ``scale`` = :func:`spans` (the thesis
-    tuned on the scaled model, spec §10), ``soft="outputs"`` (toolbox default, §9.3).
+    Defaults beyond the tables: ``x_ref`` = hover, ``soft="outputs"`` (toolbox default,
+    §9.3), the weights on SI variables (``weighting="si"``); with ``weighting="scaled"``
+    the scale factors default to :func:`spans`.
 
     Parameters
     ----------
@@ -757,10 +831,11 @@ def thesis_mpc(model: Model, **overrides: Any) -> MPC:
     kw: dict[str, Any] = {key: (list(v) if isinstance(v, tuple) else v)
                           for key, v in table.items()}
     kw["x_ref"] = model.hover()[0]
-    kw["scale"] = spans(model)
     kw["soft"] = "outputs"
     rate = overrides.pop("tau_rate_max", None)
     kw.update(overrides)
+    if kw.get("weighting") == "scaled" and kw.get("scale") is None:
+        kw["scale"] = spans(model)
     if rate is not None:
         if isinstance(rate, bool) or not (isinstance(rate, (int, float)) and rate > 0):
             raise ConfigError("limits.tau_rate_max", f"must be > 0 N·m/s, got {rate!r}")

@@ -2,7 +2,7 @@
 
 Decision vector, in this order (SI units; the scaled vector OSQP sees is below)::
 
-    z = [x(1) … x(Np) | u(0) … u(Nc−1) | ε_1 … ε_b]
+    z = [x(1) … x(Np) | u(0) … u(Nc−1) | ε(1) … ε(Np)],   ε(i) ∈ R^b
 
 States of all stages and the Nc free moves are variables; the dynamics are equality rows,
 so a new prediction model changes only the values of the Ad/Bd entries, never the sparsity
@@ -16,19 +16,21 @@ Constraint rows, in this order:
 * inputs (Nc·k): u_min ≤ u(j) ≤ u_max;
 * input rates (Nc·r, only inputs with a finite Δu bound): du_min ≤ u(j) − u(j−1) ≤ du_max,
   with u(−1) the input applied last;
-* state bounds, two rows per bounded state and stage: x_s(i) + S_s ε_s ≥ lo_s and
-  x_s(i) − S_s ε_s ≤ hi_s;
-* slacks: 0 ≤ ε_s ≤ cap_s (cap ∞: soft bound, cap 0: hard bound).
+* state bounds, two rows per bounded state and stage: x_s(i) + ε_s(i) ≥ lo_s and
+  x_s(i) − ε_s(i) ≤ hi_s;
+* slacks: 0 ≤ ε_s(i) ≤ cap_s (cap ∞: soft bound, cap 0: hard bound).
 
-One slack per bounded state serves the whole horizon (the toolbox's equal-concern relaxation
-1, per state) in units of the state's scale S_s, so S_s ε_s is the violation in SI. Its cost
-ρ₂ ε² + ρ₁ ε is an exact penalty: the linear part keeps ε = 0 whenever the bound can be met
-and ρ₁ exceeds the bound's multiplier; beyond that ρ₂ keeps the violation tiny.
+One slack per bounded state and stage, in SI units of its state (m, rad): ε_s(i) is the
+excess of x_s(i) beyond its bound. Its cost ρ ε_s(i) is the exact L1 penalty: as long as ρ
+exceeds the bound's multiplier at that stage, the optimum keeps ε = 0 wherever the bound
+can be met, and where it cannot, the excess at one stage buys nothing at the others (a
+slack shared over the horizon would let every stage use the worst stage's excess).
 
-Cost (OSQP minimizes ½ zᵀPz + qᵀz, so P holds twice the weights)::
+Cost (OSQP minimizes ½ zᵀPz + qᵀz, so P holds twice the weights), with W_N the terminal
+weight P_N (the DARE solution, thesis (4.37)) or Qy when there is none::
 
-    Σ_{i=1..Np} ‖x(i) − r‖²_Qy + (x(Np) − r)ᵀ P_N (x(Np) − r)
-    + Σ_{i=0..Np−1} ‖u(i) − u_t‖²_Ru + Σ_{j=0..Nc−1} ‖u(j) − u(j−1)‖²_Rdu + Σ (ρ₂ ε_s² + ρ₁ ε_s)
+    Σ_{i=1..Np−1} ‖x(i) − r‖²_Qy + (x(Np) − r)ᵀ W_N (x(Np) − r)
+    + Σ_{i=0..Np−1} ‖u(i) − u_t‖²_Ru + Σ_{j=0..Nc−1} ‖u(j) − u(j−1)‖²_Rdu + ρ Σ_{i,s} ε_s(i)
 
 Equilibration. OSQP's own Ruiz scaling is recomputed from scratch on every matrix update
 (10 passes: two thirds of the cost of ``update(Ax=...)``, 0.57 against 0.17 ms for the
@@ -95,8 +97,12 @@ class Layout:
         return self.iu + self.Nc * self.k
 
     @property
+    def ne(self) -> int:
+        return self.Np * self.nb
+
+    @property
     def n_var(self) -> int:
-        return self.ie + self.nb
+        return self.ie + self.ne
 
     # row offsets
     @property
@@ -125,7 +131,7 @@ class Layout:
 
     @property
     def n_con(self) -> int:
-        return self.r_eps + self.nb
+        return self.r_eps + self.ne
 
     def stage_input(self, i: int) -> int:
         """Index j of the free move that acts at stage i (move blocking)."""
@@ -152,10 +158,8 @@ class HorizonQP:
         Diagonal input and input-rate weights, (w_u / S_u)², (w_Δu / S_u)².
     P_N : (n, n) array or None
         Terminal weight (DARE), or None for none.
-    slack_scale : (b,) array
-        S_s of each bounded state: ε_s = 1 relaxes its bounds by S_s (SI).
-    slack_quadratic, slack_linear : float
-        ρ₂ and ρ₁ of the slack penalty ρ₂ ε² + ρ₁ ε.
+    slack_weight : float
+        ρ: cost per unit (SI) of bound excess, per bounded state and stage.
     Ad_mask : (n, n) bool array, Bd_mask : (n, k) bool array
         Entries of Ad and Bd that can be nonzero: the constraint matrix's pattern. Entries
         outside the masks must stay zero in every model passed to :meth:`set_dynamics`.
@@ -174,23 +178,22 @@ class HorizonQP:
     """
 
     def __init__(self, layout: Layout, *, Qy: np.ndarray, Ru: np.ndarray, Rdu: np.ndarray,
-                 P_N: np.ndarray | None, slack_scale: np.ndarray,
-                 slack_quadratic: float, slack_linear: float,
+                 P_N: np.ndarray | None, slack_weight: float,
                  Ad_mask: np.ndarray, Bd_mask: np.ndarray,
                  Ad: np.ndarray, Bd: np.ndarray) -> None:
         self.layout = L = layout
         self.Qy, self.Ru, self.Rdu = (np.asarray(v, float) for v in (Qy, Ru, Rdu))
         self.P_N = None if P_N is None else np.asarray(P_N, float)
-        self.slack_scale = np.asarray(slack_scale, float)
-        self.slack_quadratic = float(slack_quadratic)
-        self.slack_linear = float(slack_linear)
+        self.slack_weight = float(slack_weight)
         self.Ad_mask = np.asarray(Ad_mask, bool)
         self.Bd_mask = np.asarray(Bd_mask, bool)
         P_si = self._build_P()
         A_si, pos_Ad, pos_Bd, rows, cols = self._build_A_pattern()
         A_si.data[pos_Ad] = -np.broadcast_to(Ad[self.Ad_mask], pos_Ad.shape)
         A_si.data[pos_Bd] = -np.broadcast_to(Bd[self.Bd_mask], pos_Bd.shape)
-        self.D, self.E, self.c = ruiz(P_si, A_si)
+        q_fixed = np.zeros(L.n_var)
+        q_fixed[L.ie:] = self.slack_weight
+        self.D, self.E, self.c = ruiz(P_si, A_si, q_fixed)
         self.P = sp.csc_matrix(sp.diags(self.c * self.D) @ P_si @ sp.diags(self.D))
         self.P.sort_indices()
         self.A = A_si.copy()
@@ -213,7 +216,7 @@ class HorizonQP:
         self.x0 = np.zeros(L.n)
         self._q_u0_base = np.zeros(L.k)
         self._du_lo, self._du_hi = np.full(L.nr, -np.inf), np.full(L.nr, np.inf)
-        self.q[L.ie:] = self.slack_linear * self._qscale[L.ie:]
+        self.q[L.ie:] = self.slack_weight * self._qscale[L.ie:]
         self.set_state_bounds(np.full(L.nb, -np.inf), np.full(L.nb, np.inf))
         self.set_slack_caps(np.full(L.nb, np.inf))
         self.set_input_bounds(np.full(L.k, -np.inf), np.full(L.k, np.inf))
@@ -238,7 +241,7 @@ class HorizonQP:
             idx = L.ix + i * n + np.arange(n)
             add(idx, idx, 2.0 * self.Qy)
         if self.P_N is not None:
-            W = 2.0 * (np.diag(self.Qy) + self.P_N)
+            W = 2.0 * self.P_N
             r, c = np.triu_indices(n)
             base = L.ix + (L.Np - 1) * n
             add(base + r, base + c, W[r, c])
@@ -249,8 +252,6 @@ class HorizonQP:
             add(idx, idx, 2.0 * (mult[j] * self.Ru + rate_terms * self.Rdu))
             if j + 1 < L.Nc:
                 add(idx, idx + k, -2.0 * self.Rdu)
-        e = L.ie + np.arange(L.nb)
-        add(e, e, 2.0 * self.slack_quadratic)
         P = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(L.n_var, L.n_var)).tocsc()
         P.sort_indices()
@@ -293,13 +294,13 @@ class HorizonQP:
             if j >= 1:
                 add(r, L.iu + (j - 1) * k + ri, -1.0)
         bs = np.asarray(L.bounded, np.int64)
-        e = L.ie + np.arange(L.nb)
         for i in range(L.Np):
+            e = L.ie + i * L.nb + np.arange(L.nb)
             for r_base, sign in ((L.r_lo, 1.0), (L.r_hi, -1.0)):
                 r = r_base + i * L.nb + np.arange(L.nb)
                 add(r, L.ix + i * n + bs, 1.0)
-                add(r, e, sign * self.slack_scale)
-        add(L.r_eps + np.arange(L.nb), e, 1.0)
+                add(r, e, sign)
+        add(L.r_eps + np.arange(L.ne), L.ie + np.arange(L.ne), 1.0)
 
         rows, cols = np.concatenate(rows), np.concatenate(cols)
         vals = np.concatenate(vals)
@@ -326,10 +327,10 @@ class HorizonQP:
             return (base + src[:, None] * width + np.arange(width)).ravel()
 
         z = np.concatenate([shifted(L.ix, L.Np, n), shifted(L.iu, L.Nc, k),
-                            L.ie + np.arange(L.nb)])
+                            shifted(L.ie, L.Np, L.nb)])
         y = np.concatenate([shifted(L.r_dyn, L.Np, n), shifted(L.r_u, L.Nc, k),
                             shifted(L.r_du, L.Nc, L.nr), shifted(L.r_lo, L.Np, L.nb),
-                            shifted(L.r_hi, L.Np, L.nb), L.r_eps + np.arange(L.nb)])
+                            shifted(L.r_hi, L.Np, L.nb), shifted(L.r_eps, L.Np, L.nb)])
         return z.astype(np.int64), y.astype(np.int64)
 
     # -- updates (cheap, in place) -----------------------------------------------------
@@ -385,7 +386,7 @@ class HorizonQP:
         self.x_ref = np.asarray(x_ref, float)
         g = np.tile(-2.0 * self.Qy * self.x_ref, L.Np)
         if self.P_N is not None:
-            g[(L.Np - 1) * L.n:] -= 2.0 * self.P_N @ self.x_ref
+            g[(L.Np - 1) * L.n:] = -2.0 * self.P_N @ self.x_ref
         self.q[L.ix:L.iu] = g * self._qscale[L.ix:L.iu]
 
     def set_input_target(self, u_target: np.ndarray) -> None:
@@ -426,15 +427,17 @@ class HorizonQP:
         """Upper bounds (b,) of the slacks: ∞ makes a state's bounds soft, 0 hard."""
         L = self.layout
         self.l[L.r_eps:] = 0.0
-        self.u[L.r_eps:] = np.asarray(caps, float) * self.E[L.r_eps:]
+        self.u[L.r_eps:] = np.tile(np.asarray(caps, float), L.Np) * self.E[L.r_eps:]
 
     # -- solutions ---------------------------------------------------------------------
     def unpack(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(X (Np, n), U (Nc, k), violation (b,)), all SI, from an OSQP solution (n_var,)."""
+        """(X (Np, n), U (Nc, k), excess (Np, b)), all SI, from an OSQP solution (n_var,).
+
+        ``excess[i, s]`` is the slack of bounded state s at stage i + 1."""
         L = self.layout
         s = z * self.D
         return (s[L.ix:L.iu].reshape(L.Np, L.n), s[L.iu:L.ie].reshape(L.Nc, L.k),
-                s[L.ie:] * self.slack_scale)
+                s[L.ie:].reshape(L.Np, L.nb))
 
     def shift(self, z: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """An OSQP primal (n_var,) and dual (n_con,) solution moved one stage ahead.
@@ -450,7 +453,7 @@ class HorizonQP:
         and a horizontal appendage are not)."""
         L = self.layout
         z = np.concatenate([np.tile(np.asarray(x0, float), L.Np),
-                            np.tile(np.asarray(u, float), L.Nc), np.zeros(L.nb)])
+                            np.tile(np.asarray(u, float), L.Nc), np.zeros(L.ne)])
         return z / self.D, np.zeros(L.n_con)
 
     def matrices(self) -> tuple[sp.csc_matrix, np.ndarray, sp.csc_matrix, np.ndarray, np.ndarray]:
@@ -458,27 +461,33 @@ class HorizonQP:
         return self.P.copy(), self.q.copy(), self.A.copy(), self.l.copy(), self.u.copy()
 
 
-def ruiz(P: sp.csc_matrix, A: sp.csc_matrix, passes: int = RUIZ_PASSES
-         ) -> tuple[np.ndarray, np.ndarray, float]:
+def ruiz(P: sp.csc_matrix, A: sp.csc_matrix, q: np.ndarray | None = None,
+         passes: int = RUIZ_PASSES) -> tuple[np.ndarray, np.ndarray, float]:
     """Modified Ruiz equilibration of the KKT matrix [[P, Aᵀ], [A, 0]] and a cost factor.
 
-    The iteration of OSQP's ``scale_data`` (each pass divides every column of the KKT
-    matrix by the square root of its ∞-norm, factors clipped to [1e-4, 1e4]), then the cost
-    normalized by the mean column ∞-norm of P.
+    The iteration of OSQP's ``scale_data``: each pass divides every column of the KKT
+    matrix by the square root of its ∞-norm (factors clipped to [1e-4, 1e4]), then
+    normalizes the cost by the larger of the mean column ∞-norm of P and ‖q‖∞.
 
     Parameters
     ----------
     P : (n, n) upper triangle, A : (m, n)
+    q : (n,) array, optional
+        The part of the linear cost that is fixed (the slack penalties). Leaving it out
+        of the cost normalization, as the first version did, left the L1 penalties
+        thousands of times larger than the rest of the scaled cost: OSQP then needed
+        thousands of iterations whenever a soft bound was active at the start.
 
     Returns
     -------
     D : (n,) array, E : (m,) array, c : float
-        Scaled problem: c·D P D, E A D.
+        Scaled problem: c·D P D, c·D q, E A D.
     """
     Pf = sp.csc_matrix(P + sp.triu(P, 1).T)
     A = sp.csc_matrix(A)
     n, m = Pf.shape[0], A.shape[0]
-    D, E = np.ones(n), np.ones(m)
+    D, E, c = np.ones(n), np.ones(m), 1.0
+    q = np.zeros(n) if q is None else np.asarray(q, float).copy()
 
     def colmax(M: sp.spmatrix, axis: int, size: int) -> np.ndarray:
         out = abs(M).max(axis=axis).toarray().ravel() if M.nnz else np.zeros(size)
@@ -495,10 +504,14 @@ def ruiz(P: sp.csc_matrix, A: sp.csc_matrix, passes: int = RUIZ_PASSES
         e = 1.0 / np.sqrt(limit(row))
         Pf = sp.diags(d) @ Pf @ sp.diags(d)
         A = sp.diags(e) @ A @ sp.diags(d)
+        q *= d
         D *= d
         E *= e
-    mean = float(colmax(Pf, 0, n).mean())
-    c = 1.0 / float(np.clip(mean if mean > 0 else 1.0, _SCALE_MIN, _SCALE_MAX))
+        cost = max(float(colmax(Pf, 0, n).mean()), float(limit(np.array([np.abs(q).max()]))[0]))
+        gamma = 1.0 / float(limit(np.array([cost]))[0])
+        Pf = Pf * gamma
+        q *= gamma
+        c *= gamma
     return D, E, c
 
 

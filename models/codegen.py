@@ -39,7 +39,8 @@ def _names(symbols):
 
 
 def generate(module_name: str) -> str:
-    """Python source with ``f(x, u, p)`` and ``f_and_jacobians(x, u, p)`` for one model."""
+    """Python source with ``f(x, u, p)``, ``f_and_jacobians(x, u, p)`` and its stacked
+    variant ``f_and_jacobians_batch(X, U, p)`` for one model."""
     mod = importlib.import_module(f"models.{module_name}")
     spec = mod.SPEC
     xs = sp.symbols(spec.state_names)
@@ -75,6 +76,14 @@ def generate(module_name: str) -> str:
         "    return 0.5 / sqrt(v) if v > 1e-12 else 0.0",
         "",
         "",
+        "def _sqrtp_batch(v):",
+        "    return np.where(v > 1e-12, np.sqrt(np.maximum(v, 1e-12)), 0.0)",
+        "",
+        "",
+        "def _dsqrtp_batch(v):",
+        "    return np.where(v > 1e-12, 0.5 / np.sqrt(np.maximum(v, 1e-12)), 0.0)",
+        "",
+        "",
         f"STATE_NAMES = {tuple(spec.state_names)!r}",
         f"INPUT_NAMES = {tuple(spec.input_names)!r}",
         f"PARAM_NAMES = {tuple(spec.eom_params)!r}",
@@ -101,9 +110,39 @@ def generate(module_name: str) -> str:
                    [("fo", (0, n)), ("Ao", (n, n + n * n)), ("Bo", (n + n * n, n + n * n + n * k))])
     tail = [
         f"    return np.array(fo), np.array(Ao).reshape({n}, {n}), np.array(Bo).reshape({n}, {k})",
-        "",
     ]
-    return "\n".join(header + f_lines + jac_header + j_lines + tail)
+    batch_header = [
+        "",
+        "",
+        "def f_and_jacobians_batch(X, U, p_):",
+        '    """f_and_jacobians at N points at once: X (N, n) and U (N, k) arrays in, arrays',
+        '    (N, n), (N, n, n), (N, n, k) out — numpy ufuncs over the points."""',
+        "    from numpy import cos, sin, sqrt, tan  # noqa: F401, F811",
+        "    _sqrtp, _dsqrtp = _sqrtp_batch, _dsqrtp_batch  # noqa: F841",
+        f"    {_names(xs)} = X.T",
+        f"    {_names(us)} = U.T",
+        f"    {_names(ps)} = p_",
+        "    N = X.shape[0]",
+        f"    fo = np.empty((N, {n}))",
+        f"    Ao = np.zeros((N, {n}, {n}))",
+        f"    Bo = np.zeros((N, {n}, {k}))",
+    ]
+    subs, reduced = sp.cse(list(f) + list(A) + list(B), symbols=sp.numbered_symbols("c"),
+                           optimizations="basic")
+    b_lines = [f"    {s} = {printer.doprint(e)}" for s, e in subs]
+    for i in range(n):
+        b_lines.append(f"    fo[:, {i}] = {printer.doprint(reduced[i])}")
+    for idx in range(n * n):
+        e = reduced[n + idx]
+        if e != 0:
+            b_lines.append(f"    Ao[:, {idx // n}, {idx % n}] = {printer.doprint(e)}")
+    for idx in range(n * k):
+        e = reduced[n + n * n + idx]
+        if e != 0:
+            b_lines.append(f"    Bo[:, {idx // k}, {idx % k}] = {printer.doprint(e)}")
+    b_tail = ["    return fo, Ao, Bo", ""]
+    return "\n".join(header + f_lines + jac_header + j_lines + tail + batch_header + b_lines
+                     + b_tail)
 
 
 def main() -> None:

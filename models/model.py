@@ -84,6 +84,17 @@ class Model:
         """Fast path for integrators: plain float lists in and out."""
         return self._gen.f(x, u, self._p)
 
+    def f_and_jacobians(self, x: list, u: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(f (n,), ∂f/∂x (n, n), ∂f/∂u (n, k)) at (x, u), exact; x, u as float lists."""
+        return self._gen.f_and_jacobians(x, u, self._p)
+
+    def f_and_jacobians_batch(self, X: np.ndarray, U: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`f_and_jacobians` at N points: X (N, n), U (N, k) → (N, n), (N, n, n),
+        (N, n, k). Vectorized over the points (a horizon's stages in one call)."""
+        return self._gen.f_and_jacobians_batch(np.asarray(X, float), np.asarray(U, float),
+                                               self._p)
+
     def hover(self) -> tuple[np.ndarray, np.ndarray]:
         """Hover trim (x_e, u_e) with f(x_e, u_e) = 0, at the origin."""
         return self.spec.hover(self.params)

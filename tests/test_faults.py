@@ -44,10 +44,12 @@ def _steps(r: dict) -> int:
 
 # -- (a) infeasible on purpose ----------------------------------------------------------------
 def test_infeasible_input_bounds_fall_back_to_lqr_and_say_why():
-    # τ ∈ [1, 5] N·m with |Δτ| ≤ 1 N·m/s · Ts: from the trim τ = 0 the first QP cannot
-    # reach the bound (primal infeasible) and there is no state bound to soften.
+    # τ ∈ [0.5, 5] N·m with |Δτ| ≤ 1 N·m/s · Ts: from the trim τ = 0 the first QP cannot
+    # reach the bound (primal infeasible) and there is no state bound to soften. (A lower
+    # bound of 1 N·m would be beyond the appendage's gravity moment at its 150° bound, m g l
+    # sin 60° = 0.96 N·m: the appendage would have no equilibrium inside its range.)
     r = result_json({"model": BA, "controller": "mpc", "duration": 2.0,
-                     "limits": {"tau": [1.0, 5.0], "tau_rate_max": 1.0}})
+                     "limits": {"tau": [0.5, 5.0], "tau_rate_max": 1.0}})
     s = r["solver"]
     assert s["failures"] >= 1
     assert s["failure_reasons"].get("primal infeasible", 0) >= 1
@@ -58,7 +60,7 @@ def test_infeasible_input_bounds_fall_back_to_lqr_and_say_why():
     assert r["status"] == "ok" and r["reason"] == ""
     assert s["steps"] == 40 and r["summary"]["duration_simulated_s"] == pytest.approx(2.0)
     tau = r["inputs"]["tau"]
-    assert min(tau[1:]) >= 1.0 - 1e-9 and max(tau) <= 5.0 + 1e-9
+    assert min(tau[1:]) >= 0.5 - 1e-9 and max(tau) <= 5.0 + 1e-9
 
 
 def test_hard_state_bound_violated_at_start_is_softened_and_reported():

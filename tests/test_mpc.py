@@ -28,12 +28,6 @@ def p2() -> models.Model:
     return models.get(P2)
 
 
-def brisk_scale(model: models.Model) -> tuple[np.ndarray, np.ndarray]:
-    """Scale factors with 2 m on positions: the thesis weights then give a unit step that
-    settles in seconds (with the 60 m spans it takes far longer than a test run)."""
-    return spans(model, {"x": 2.0, "y": 2.0, "z": 2.0})
-
-
 def bounds_with(model: models.Model, **limits: tuple[float, float]) -> tuple[list, list]:
     """Table 6.4/6.7 state bounds with some replaced (state name -> (lo, hi))."""
     lo = list(THESIS_MPC[model.name]["y_min"])
@@ -74,26 +68,38 @@ def test_thesis_tables_and_weights(p2):
             assert len(t[key]) == m.n_states, (name, key)
         for key in ("u_min", "u_max", "input_weights", "input_rate_weights"):
             assert len(t[key]) == m.n_inputs, (name, key)
-    c = thesis_mpc(p2)
-    S_x, S_u = spans(p2)
     t = THESIS_MPC[P2]
-    assert (c.Np, c.Nc) == (45, 10)
+    # Default: the tables' weights are the cost's diagonals on SI variables.
+    c = thesis_mpc(p2)
+    assert (c.Np, c.Nc) == (45, 10) and c.weighting == "si" and c.terminal
+    assert np.allclose(c.Qy, t["output_weights"])
+    assert np.allclose(c.Ru, t["input_weights"])
+    assert np.allclose(c.Rdu, t["input_rate_weights"])
+    assert c.bounded == (0, 1, 2, 3)  # x, z, θ1, θ2: the finite rows of Table 6.4
+    assert np.allclose(c.u_e, p2.hover()[1])
+    # The toolbox convention: each weight multiplies its variable over its scale factor.
+    c = thesis_mpc(p2, weighting="scaled")
+    S_x, S_u = spans(p2)
     assert np.allclose(c.Qy, (np.array(t["output_weights"]) / S_x) ** 2)
     assert np.allclose(c.Ru, (np.array(t["input_weights"]) / S_u) ** 2)
     assert np.allclose(c.Rdu, (np.array(t["input_rate_weights"]) / S_u) ** 2)
-    assert c.bounded == (0, 1, 2, 3)  # x, z, θ1, θ2: the finite rows of Table 6.4
-    assert np.allclose(c.u_e, p2.hover()[1])
 
 
 def test_configuration_errors(p2):
     with pytest.raises(ConfigError, match="mode"):
-        thesis_mpc(p2, mode="nmpc")
+        thesis_mpc(p2, mode="gpc")
     with pytest.raises(ConfigError, match="Nc"):
         thesis_mpc(p2, Nc=50)
     with pytest.raises(ConfigError, match="input"):
         thesis_mpc(p2, soft=("tau",))
     with pytest.raises(ConfigError, match="output_weights"):
         thesis_mpc(p2, output_weights=[1, 2])
+    with pytest.raises(ConfigError, match="mpc.weighting"):
+        thesis_mpc(p2, weighting="toolbox")
+    with pytest.raises(ConfigError, match="mpc.scale"):
+        thesis_mpc(p2, scale=spans(p2))  # scale factors mean nothing to SI weights
+    with pytest.raises(ConfigError, match="mpc.sqp_max_iter"):
+        thesis_mpc(p2, mode="nmpc", sqp_max_iter=0)
     c = thesis_mpc(p2)
     with pytest.raises(ConfigError, match="unbounded"):
         c.set_state_bounds({"x_dot": -1.0})
@@ -101,10 +107,13 @@ def test_configuration_errors(p2):
 
 # -- (1) one QP against an independent condensed solve ---------------------------------------
 def condensed_solve(c: MPC, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-    """The MPC problem of spec §12.1 written densely over (U free moves, ε), solved by SLSQP.
+    """The MPC problem of spec §12.1 written densely over the Nc free moves, solved by SLSQP.
 
     Independent of controllers/qp.py: prediction matrices by recursion, cost and
-    constraints from the controller's SI weights and bounds."""
+    constraints from the controller's SI weights and bounds. The state bounds are hard
+    here: the soft bounds' L1 penalty is exact, so where they can be met with multipliers
+    below ρ (the caller checks that the plan's slack is zero) both problems have the same
+    optimum."""
     n, k, Np, Nc = c.n, c.k, c.Np, c.Nc
     Ad, Bd, dd = c._hover
     blocked = np.zeros((Np * k, Nc * k))  # u(i) = u(min(i, Nc − 1))
@@ -127,7 +136,7 @@ def condensed_solve(c: MPC, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
     nb = len(b)
     Q = np.kron(np.eye(Np), np.diag(c.Qy))
     if c.qp.P_N is not None:
-        Q[-n:, -n:] += c.qp.P_N
+        Q[-n:, -n:] = c.qp.P_N  # the terminal weight replaces the last stage's
     R = np.kron(np.eye(Np), np.diag(c.Ru))
     D = np.eye(Nc * k) - np.eye(Nc * k, k=-k)  # Δu = D U − [u_prev; 0]
     Rd = np.kron(np.eye(Nc), np.diag(c.Rdu))
@@ -135,43 +144,31 @@ def condensed_solve(c: MPC, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
     ut = np.tile(c.qp.u_target, Np)
     e0 = np.zeros(Nc * k)
     e0[:k] = u_prev
-    rho = c.qp.slack_quadratic
-    nu = Nc * k
 
-    def split(w):
-        return w[:nu], w[nu:]
-
-    def cost(w):
-        U, eps = split(w)
+    def cost(U):
         ex = free + G @ U - r
         eu = blocked @ U - ut
         ed = D @ U - e0
-        return ex @ Q @ ex + eu @ R @ eu + ed @ Rd @ ed + rho * (eps @ eps + eps.sum())
+        return ex @ Q @ ex + eu @ R @ eu + ed @ Rd @ ed
 
-    def grad(w):
-        U, eps = split(w)
+    def grad(U):
         ex = free + G @ U - r
         eu = blocked @ U - ut
         ed = D @ U - e0
-        gU = 2 * G.T @ Q @ ex + 2 * blocked.T @ R @ eu + 2 * D.T @ Rd @ ed
-        return np.concatenate([gU, rho * (2 * eps + 1)])
+        return 2 * G.T @ Q @ ex + 2 * blocked.T @ R @ eu + 2 * D.T @ Rd @ ed
 
-    S = c.qp.slack_scale
-    lo, hi = c.qp.state_lo, c.qp.state_hi
+    lo, hi = np.tile(c.qp.state_lo, Np), np.tile(c.qp.state_hi, Np)
     sel = np.zeros((Np * nb, Np * n))
     for i in range(Np):
         for j, s in enumerate(b):
             sel[i * nb + j, i * n + s] = 1.0
-    Sx = np.tile(np.eye(nb) * S, (Np, 1))
     Gb, fb = sel @ G, sel @ free
+    fin_lo, fin_hi = np.isfinite(lo), np.isfinite(hi)
     cons = [
-        # x_b + S ε − lo ≥ 0 and hi − x_b + S ε ≥ 0 at every stage (finite rows only)
-        {"type": "ineq", "fun": lambda w: (fb + Gb @ split(w)[0] + Sx @ split(w)[1]
-                                           - np.tile(lo, Np))[np.isfinite(np.tile(lo, Np))],
-         "jac": lambda w: np.hstack([Gb, Sx])[np.isfinite(np.tile(lo, Np))]},
-        {"type": "ineq", "fun": lambda w: (np.tile(hi, Np) - fb - Gb @ split(w)[0]
-                                           + Sx @ split(w)[1])[np.isfinite(np.tile(hi, Np))],
-         "jac": lambda w: np.hstack([-Gb, Sx])[np.isfinite(np.tile(hi, Np))]},
+        {"type": "ineq", "fun": lambda U: (fb + Gb @ U - lo)[fin_lo],
+         "jac": lambda U: Gb[fin_lo]},
+        {"type": "ineq", "fun": lambda U: (hi - fb - Gb @ U)[fin_hi],
+         "jac": lambda U: -Gb[fin_hi]},
     ]
     ri = list(c.layout.rate_inputs)
     if ri:
@@ -179,22 +176,21 @@ def condensed_solve(c: MPC, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
         Dr = D[rows]
         lo_d = np.tile(c.du_min[ri], Nc) + e0[rows]
         hi_d = np.tile(c.du_max[ri], Nc) + e0[rows]
-        Z = np.zeros((len(rows), nb))
-        cons += [{"type": "ineq", "fun": lambda w: Dr @ split(w)[0] - lo_d,
-                  "jac": lambda w: np.hstack([Dr, Z])},
-                 {"type": "ineq", "fun": lambda w: hi_d - Dr @ split(w)[0],
-                  "jac": lambda w: np.hstack([-Dr, Z])}]
-    caps = [(0.0, None if soft else 0.0) for soft in c._soft]
-    bounds = [(lo_, hi_) for _ in range(Nc) for lo_, hi_ in zip(c.u_min, c.u_max)] + caps
-    w0 = np.concatenate([np.tile(np.clip(u_prev, c.u_min, c.u_max), Nc), np.zeros(nb)])
+        cons += [{"type": "ineq", "fun": lambda U: Dr @ U - lo_d, "jac": lambda U: Dr},
+                 {"type": "ineq", "fun": lambda U: hi_d - Dr @ U, "jac": lambda U: -Dr}]
+    bounds = [(lo_, hi_) for _ in range(Nc) for lo_, hi_ in zip(c.u_min, c.u_max)]
+    w0 = np.tile(np.clip(u_prev, c.u_min, c.u_max), Nc)
     res = minimize(cost, w0, jac=grad, bounds=bounds, constraints=cons, method="SLSQP",
                    options={"ftol": 1e-12, "maxiter": 2000})
     # status 8 ("positive directional derivative") is SLSQP stopping at the optimum when
     # the line search can no longer improve; check feasibility instead of trusting it.
     assert res.status in (0, 8), res.message
     for con in cons:
-        assert con["fun"](res.x).min() >= -1e-8
-    return _polish_on_active_set(res.x, grad, cons, bounds)
+        assert con["fun"](res.x).min() >= -1e-7
+    w = _polish_on_active_set(res.x, grad, cons, bounds)
+    for con in cons:
+        assert con["fun"](w).min() >= -1e-7
+    return w
 
 
 def _polish_on_active_set(w, grad, cons, bounds, tol=1e-6):
@@ -239,7 +235,7 @@ def _polish_on_active_set(w, grad, cons, bounds, tol=1e-6):
 def test_one_step_matches_independent_condensed_solve(p2, terminal):
     du = np.array([1.0, 1.0, 0.3])  # per sample
     lo, hi = bounds_with(p2, theta1=(-math.radians(8), math.radians(8)))
-    c = thesis_mpc(p2, Np=8, Nc=3, scale=brisk_scale(p2), terminal=terminal,
+    c = thesis_mpc(p2, Np=8, Nc=3, terminal=terminal,
                    du_min=-du, du_max=du, y_min=lo, y_max=hi, x_ref={"x": 1.0, "z": -0.5},
                    solver_settings=TIGHT)
     x0 = p2.hover()[0].copy()
@@ -249,6 +245,7 @@ def test_one_step_matches_independent_condensed_solve(p2, terminal):
     u = c.step(0.0, x0)
     plan = c.last_plan
     assert plan is not None and plan.status == "solved"
+    assert plan.slack.max() < 1e-6  # the soft bound holds: the hard-bounded solve applies
     w = condensed_solve(c, x0, u_prev)
     U_ref = w[:c.Nc * c.k].reshape(c.Nc, c.k)
     assert np.allclose(plan.u, U_ref, atol=1e-4), (plan.u, U_ref)
@@ -263,7 +260,7 @@ def test_one_step_matches_independent_condensed_solve(p2, terminal):
 # -- (2) hard input and rate bounds in closed loop --------------------------------------------
 def test_input_and_rate_bounds_hold_in_closed_loop(p2):
     du = np.array([0.4, 0.4, 0.05])
-    c = thesis_mpc(p2, scale=brisk_scale(p2), du_min=-du, du_max=du, x_ref={"x": 1.0})
+    c = thesis_mpc(p2, du_min=-du, du_max=du, x_ref={"x": 1.0})
     plant = Plant(p2, "linear")  # no saturation in the plant: the controller must respect them
     x = p2.hover()[0].copy()
     x[2] = math.radians(20)
@@ -291,8 +288,7 @@ def test_soft_bounds_violated_only_when_unavoidable(p2):
     bound = math.radians(3)
     lo, hi = bounds_with(p2, theta1=(-bound, bound))
     def make() -> MPC:
-        return thesis_mpc(p2, mode="mpc", scale=brisk_scale(p2), y_min=lo, y_max=hi,
-                          x_ref={"x": 1.0})
+        return thesis_mpc(p2, mode="mpc", y_min=lo, y_max=hi, x_ref={"x": 1.0})
 
     # Avoidable: from hover the step is flown within ±3° (the bound binds: unbounded, the
     # thesis weights tilt the body ≈ 5°).
@@ -301,9 +297,9 @@ def test_soft_bounds_violated_only_when_unavoidable(p2):
     r = simulate(Plant(p2, "linear"), c, x0, 4.0)
     theta = r.x[::5, 2]  # at the sampling instants, where the bound applies
     assert r.status == "ok" and r.stats["failures"] == 0
-    assert np.abs(theta).max() <= bound + 1e-3  # solver tolerance
+    assert np.abs(theta).max() <= bound + 2e-3  # OSQP at eps 1e-4: ≈ 1e-3 rad
     assert np.abs(theta).max() >= bound - 1e-3  # it was active
-    assert r.stats["soft_violation"]["theta1"] < 1e-4
+    assert r.stats["soft_violation"]["theta1"] < 2e-3
     # Unavoidable: pitching up at 8 rad/s, the first sample is beyond 3° whatever the
     # inputs; the QP stays feasible, uses the least slack and reports it.
     c = make()
@@ -316,27 +312,23 @@ def test_soft_bounds_violated_only_when_unavoidable(p2):
     assert v[1] > 0.05
     assert s["soft_violation"]["theta1"] == pytest.approx(v[1], rel=0.02)
     assert s["soft_violation_max"] >= s["soft_violation"]["theta1"]
-    assert v[2:].max() <= 1e-3  # back inside once it can be
+    assert v[2:].max() <= 3e-3  # back inside once it can be (ρ = 1e4: within 0.2°)
 
 
 # -- (4) A-MPC from a tilted start on the nonlinear plant ---------------------------------------
 def test_ampc_reaches_target_from_30_degrees(p2):
-    # Thesis weights with 10 m position scale factors: with the 60 m spans the unit step
-    # creeps (x ≈ 0.9 after 40 s); with 2–5 m the thesis' reaction-free joint torque (E2)
-    # lets the single-model A-MPC park the appendage at a bound.
-    c = thesis_mpc(p2, mode="ampc", scale=spans(p2, {"x": 10.0, "z": 10.0}), x_ref={"x": 1.0})
+    c = thesis_mpc(p2, mode="ampc", x_ref={"x": 1.0})
     x0 = p2.hover()[0].copy()
     x0[2] = math.radians(30)
-    r = simulate(Plant(p2, "nonlinear", c.u_min, c.u_max), c, x0, 40.0)
+    r = simulate(Plant(p2, "nonlinear", c.u_min, c.u_max), c, x0, 10.0)
     assert r.status == "ok", r.reason
-    last = r.x[-500:]  # the last 5 s
+    last = r.x[-200:]  # the last 2 s
     assert np.abs(last[:, 0] - 1.0).max() < 0.03
     assert np.abs(last[:, 1]).max() < 0.03
     assert np.abs(last[:, 2]).max() < math.radians(1)
     assert np.abs(last[:, 3] - math.pi / 2).max() < math.radians(5)
-    assert r.x[:, 0].max() > 1.2  # it did travel (and overshoot), not creep
     s = r.stats
-    assert s["steps"] == 800 and s["step_ms_median"] is not None
+    assert s["steps"] == 200 and s["step_ms_median"] is not None
     for key in ("solve_ms_median", "solve_ms_p99", "solve_ms_max", "step_ms_median",
                 "step_ms_p99", "iterations_median", "failures", "failure_reasons",
                 "soft_violation_max"):
@@ -344,7 +336,7 @@ def test_ampc_reaches_target_from_30_degrees(p2):
 
 
 def test_ampc_ltv_runs(p2):
-    c = thesis_mpc(p2, mode="ampc_ltv", scale=brisk_scale(p2), x_ref={"x": 1.0}, Np=15, Nc=4)
+    c = thesis_mpc(p2, mode="ampc_ltv", x_ref={"x": 1.0}, Np=15, Nc=4)
     x0 = p2.hover()[0].copy()
     x0[2] = math.radians(10)
     r = simulate(Plant(p2, "nonlinear", c.u_min, c.u_max), c, x0, 2.0)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -37,17 +38,27 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(result) -> None:
+    from .engine import exceeded
+
     m = result.model
+    over = exceeded(result)
     print(f"{m.title} — {result.scenario.controller}, preset {m.preset}: {result.status}"
-          + (f" ({result.reason})" if result.reason else ""))
+          + (f" ({result.reason})" if result.reason else "")
+          + (f"; bounds exceeded: {', '.join(over)}" if over else ""))
     print(f"{'state':<12}{'overshoot %':>12}{'settling s':>12}{'ss error %':>12}"
-          f"{'min':>12}{'max':>12}")
+          f"{'min':>12}{'max':>12}{'excess':>12}")
     for name in m.state_names:
         d = result.metrics[name]
         unit = "_deg" if m.is_angle(name) else ""
+        excess = result.violations.get(name)
+        if excess is not None and m.is_angle(name):
+            excess = math.degrees(excess)
         print(f"{name:<12}{_fmt(d['overshoot_pct']):>12}{_fmt(d['settling_time']):>12}"
               f"{_fmt(d['steady_state_error_pct']):>12}{_fmt(d['peak_min' + unit]):>12}"
-              f"{_fmt(d['peak_max' + unit]):>12}")
+              f"{_fmt(d['peak_max' + unit]):>12}{_fmt(excess):>12}")
+    inputs = [f"{n} {result.violations[n]:.3g}" for n in m.input_names if n in result.violations]
+    if inputs:
+        print("input excess beyond bounds (N, N·m): " + ", ".join(inputs))
     s = result.summary
     print(f"cost ∫(eᵀQe+ūᵀRū)dt = {s['cost_integral']:.4f}, mean {s['cost_mean']:.4f} over "
           f"{s['cost_horizon_s']:.1f} s; thrust effort {s['thrust_effort']:.3f} N·s; "

@@ -8,7 +8,7 @@ import json
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -16,6 +16,7 @@ import numpy as np
 
 import models
 from controllers import LQR, SimResult, diagonal, lqr_gain, scaled, simulate, spans
+from controllers.mpc import MODES, THESIS_MPC
 from controllers.weights import bryson
 from models import ConfigError, Model
 from models.plant import Plant
@@ -24,7 +25,7 @@ from . import defaults
 from .metrics import quadratic_cost, step_metrics, thrust_effort
 from .scenario import Scenario
 
-MPC_CONTROLLERS = ("mpc", "ampc", "ampc_ltv")
+MPC_CONTROLLERS = MODES
 
 
 @dataclass
@@ -59,6 +60,7 @@ class Result:
     summary: dict[str, float]
     wall_time: float
     solver: dict = field(default_factory=dict)
+    violations: dict[str, float] = field(default_factory=dict)
 
     @property
     def status(self) -> str:
@@ -90,6 +92,7 @@ class Result:
             "gain": None if self.gain is None else [_floats(row) for row in self.gain],
             "metrics": self.metrics,
             "summary": self.summary,
+            "violations": self.violations,
             "reference": {n: float(v) for n, v in zip(m.state_names, self.x_ref)},
             "trim": {n: float(v) for n, v in zip(m.input_names, self.u_e)},
             "weights": {"Q": _floats(np.diag(self.Q)), "R": _floats(np.diag(self.R))},
@@ -229,7 +232,7 @@ def setup(scn: Scenario) -> Setup:
         Q, R = weights(model, scn)
         if "tau_rate_max" in scn.limits:
             raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
-                              "controller (mpc, ampc, ampc_ltv)")
+                              f"controller ({', '.join(MODES)})")
         try:
             A, B = model.design.linearize()
         except (ZeroDivisionError, OverflowError, ValueError):
@@ -278,5 +281,64 @@ def _result(s: Setup, sim: SimResult, wall: float) -> Result:
     for i, name in enumerate(m.input_names):
         summary[f"{name}_abs_max"] = float(np.abs(sim.u[:, i]).max())
         summary[f"{name}_min"] = float(sim.u[:, i].min())
+    thrust_tv = [float(np.abs(np.diff(sim.u[:, m.input_index(n)])).sum())
+                 for n in THRUST_INPUTS if n in m.input_names]
+    summary["thrust_total_variation"] = max(thrust_tv)
+    excess = violations(m, sim.x, sim.u, *operating_bounds(m, s.scenario))
+    angles = [v for n, v in excess.items() if n in m.state_names and m.is_angle(n)]
+    positions = [v for n, v in excess.items() if n in m.state_names and not m.is_angle(n)]
+    summary["bound_excess_deg"] = math.degrees(max(angles, default=0.0))
+    summary["bound_excess_m"] = max(positions, default=0.0)
     return Result(s.scenario, m, sim, s.x_ref, s.u_e, s.Q, s.R, s.gain, metrics, summary, wall,
-                  solver=sim.stats or {})
+                  solver=sim.stats or {}, violations=excess)
+
+
+THRUST_INPUTS = ("F1", "F2", "U1")
+"""The thrust inputs (N) whose total variation measures chattering."""
+
+EXCEEDED = 1e-4
+"""Excess (SI: m, rad, N, N·m) above which a result says that a bound was exceeded; below
+it, the solver tolerance of a bound the controller holds."""
+
+
+def operating_bounds(model: Model, scn: Scenario
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The vehicle's operating envelope a run is judged against, SI: the state bounds of
+    Tables 6.4/6.7 and the input bounds (the tables', or the scenario's ``[limits]``), for
+    every controller — an unconstrained LQR that asks more than a rotor gives is reported
+    too. Returns (state_lo (n,), state_hi (n,), input_lo (k,), input_hi (k,)), ±inf where
+    unbounded."""
+    table = THESIS_MPC[model.name]
+    lo, hi = input_bounds(model, replace(scn, controller="mpc"))
+    return (np.array(table["y_min"], float), np.array(table["y_max"], float), lo, hi)
+
+
+def violations(model: Model, x: np.ndarray, u: np.ndarray, state_lo: np.ndarray,
+               state_hi: np.ndarray, input_lo: np.ndarray, input_hi: np.ndarray
+               ) -> dict[str, float]:
+    """Largest excess beyond its bound over the run, per bounded state and input (SI, 0 when
+    none), from the sampled trajectory x (m, n) and applied inputs u (m, k)."""
+    out: dict[str, float] = {}
+    for names, values, lo, hi in ((model.state_names, x, state_lo, state_hi),
+                                  (model.input_names, u, input_lo, input_hi)):
+        for i, name in enumerate(names):
+            if not (math.isfinite(lo[i]) or math.isfinite(hi[i])):
+                continue
+            v = values[:, i]
+            out[name] = float(max(0.0, lo[i] - v.min(), v.max() - hi[i])) if v.size else 0.0
+    return out
+
+
+def exceeded(result: "Result") -> list[str]:
+    """``"theta2 by 3.1°"`` for every bound the run exceeded (angles in degrees)."""
+    m = result.model
+    out = []
+    for name, v in result.violations.items():
+        if v <= EXCEEDED:
+            continue
+        if name in m.state_names:
+            out.append(f"{name} by {math.degrees(v):.2g}°" if m.is_angle(name)
+                       else f"{name} by {v:.3g} m")
+        else:  # thrusts in N, moments and joint torques in N·m
+            out.append(f"{name} by {v:.3g} {'N' if name in ('F1', 'F2', 'U1') else 'N·m'}")
+    return out

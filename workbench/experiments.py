@@ -83,8 +83,9 @@ def deep_merge(base: dict, over: dict) -> dict:
 
 def lookup(result: Result, path: str) -> float | None:
     """A number from a result by dotted path: ``metrics.x.settling_time``, ``summary.cost_mean``,
-    ``solver.step_ms_median``."""
-    node: Any = {"metrics": result.metrics, "summary": result.summary, "solver": result.solver}
+    ``solver.step_ms_median``, ``violations.theta2``."""
+    node: Any = {"metrics": result.metrics, "summary": result.summary, "solver": result.solver,
+                 "violations": result.violations}
     for part in path.split("."):
         if not isinstance(node, dict) or part not in node:
             raise ConfigError("metric", f"no value at {path!r}")

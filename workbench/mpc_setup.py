@@ -12,8 +12,10 @@ from models import ConfigError, Model
 from .scenario import Scenario
 
 _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weights",
-                "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal"}
-# [mpc] scale = { x = 10.0, … } overrides the scale factors of spec §10 (controllers.weights).
+                "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal",
+                "weighting": "weighting"}
+# [mpc] weighting = "scaled" reads the weights in MATLAB's toolbox convention, on variables
+# divided by scale factors: the spans of spec §10, or [mpc] scale = { x = 10.0, … }.
 # [mpc] max_iter = N caps OSQP's iterations of a warm-started step (default 4000,
 # controllers.mpc.OSQP_SETTINGS; a cold start keeps at least its own 10000). A step that
 # hits it ends "maximum iterations reached" and falls back (previous plan, then LQR); the
@@ -49,10 +51,10 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
         if not model.spec.appendage_inputs:
             raise ConfigError("limits.tau_rate_max", f"{model.name} has no appendage torque")
         kw["tau_rate_max"] = scn.limits["tau_rate_max"]
-    scale = scn.mpc.get("scale", {})
-    dx, du = spans(model, {k: float(v) for k, v in scale.items()})
-    kw["scale"] = (dx, du)
+    if kw.get("weighting", "si") == "scaled":
+        scale = scn.mpc.get("scale", {})
+        kw["scale"] = spans(model, {k: float(v) for k, v in scale.items()})
+    elif "scale" in scn.mpc:
+        raise ConfigError("mpc.scale", "scale factors apply only with weighting = 'scaled'")
     controller = thesis_mpc(model, **kw)
-    Q = np.diag((out_w / dx) ** 2)
-    R = np.diag((in_w / du) ** 2)
-    return controller, Q, R
+    return controller, np.diag(controller.Qy), np.diag(controller.Ru)

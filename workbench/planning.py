@@ -97,33 +97,24 @@ class FlightResult:
         return json.dumps(self.to_dict(), **kw)
 
 
-TRACKER_POSITION_SCALE = 5.0
-"""m. The planner's set points are up to ``FlightSettings.reach`` away, not 1 m steps."""
 TRACKER_APPENDAGE_WEIGHT = 1.0
 """Output weight on θ2 and θ̇2 (Table 6.4: 0.1). Without a reaction on the body (E2) the
-A-MPC otherwise swings the appendage over the top on long flights (measured: 3 of 6
-nominal flights on the shipped maps diverged or collided with 0.1)."""
+A-MPC otherwise swings the appendage over the top on long flights."""
 
 
 def tracker(model: models.Model, *, mode: str = "ampc"):
     """The thesis' A-MPC (Table 6.4) set up for tracking (spec §14.4): the current node's
-    bounds are hard x/z constraints, softened with a large penalty when noise makes them
-    infeasible (counted). Two [R] changes for flights of tens of metres, both recorded in
-    the result: a position scale of TRACKER_POSITION_SCALE and appendage output weights of
-    TRACKER_APPENDAGE_WEIGHT; OSQP stops at 400 iterations so an infeasible QP is
-    detected and softened quickly."""
+    bounds are hard x/z constraints, softened with the same exact penalty when noise makes
+    them infeasible (counted). One [R] change for flights of tens of metres, recorded in
+    the result: appendage output weights of TRACKER_APPENDAGE_WEIGHT; OSQP stops at 400
+    iterations so an infeasible QP is detected and softened quickly."""
     from controllers.mpc import THESIS_MPC, thesis_mpc
-    from controllers.weights import spans
 
-    dx, du = spans(model)
-    dx = dx.copy()
-    for name in ("x", "z"):
-        dx[model.state_index(name)] = TRACKER_POSITION_SCALE
     weights = list(THESIS_MPC[model.name]["output_weights"])
     for name in model.spec.appendage_states:
         weights[model.state_index(name)] = TRACKER_APPENDAGE_WEIGHT
-    return thesis_mpc(model, mode=mode, soften_on_infeasible=True, scale=(dx, du),
-                      output_weights=weights, solver_settings={"max_iter": 400})
+    return thesis_mpc(model, mode=mode, soften_on_infeasible=True, output_weights=weights,
+                      solver_settings={"max_iter": 400})
 
 
 def _initial_state(model: models.Model, omap: planner.ObstacleMap,

@@ -4,7 +4,7 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
 
     model = "birotor_appendage"     # birotor | birotor_appendage | quadrotor | quadrotor_appendage
     preset = "thesis"               # thesis | consistent
-    controller = "lqr"              # lqr | clqr | mpc | ampc | ampc_ltv
+    controller = "lqr"              # lqr | clqr | mpc | ampc | ampc_ltv | nmpc
     duration = 20.0                 # s
     plant = "nonlinear"             # nonlinear | linear
     sample_time = 0.05              # s; LQR default: continuous law (thesis); MPC: 0.05
@@ -25,7 +25,8 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
     [params]                        # model parameter overrides, e.g. joint_stop = true
 
     [mpc]                           # Np, Nc (1 … MAX_HORIZON steps), input_rate_weights,
-                                    # soft, slack_weight, terminal, scale, max_iter
+                                    # soft, slack_weight, terminal, weighting, scale,
+                                    # max_iter
 
 Every field is checked here, before anything runs: an unknown key (a typo) is an error
 naming it (with the closest allowed key), a number outside its range names the range.
@@ -47,7 +48,8 @@ from typing import Any
 import models
 from models import ConfigError
 
-CONTROLLERS = ("lqr", "clqr", "mpc", "ampc", "ampc_ltv")
+CONTROLLERS = ("lqr", "clqr", "mpc", "ampc", "ampc_ltv", "nmpc")
+WEIGHTINGS = ("si", "scaled")
 PLANTS = ("nonlinear", "linear")
 MAX_DURATION = 3600.0
 MAX_FILE_BYTES = 1_000_000
@@ -66,7 +68,8 @@ _TOP_KEYS = ("name", "description", "model", "preset", "controller", "duration",
              "mpc", "lqr")
 _WEIGHT_KEYS = ("Q", "R", "scaling", "bryson")
 _LQR_KEYS = ("design",)
-_MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "scale",
+_MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "weighting",
+             "scale",
              "max_iter")
 
 
@@ -152,7 +155,7 @@ class Scenario:
             self.sample_time = _number("sample_time", self.sample_time, low=0.0, high=10.0)
             if self.sample_time == 0:
                 self.sample_time = None  # 0 means a continuous law
-        if self.controller in ("mpc", "ampc", "ampc_ltv") and self.sample_time is None:
+        if self.controller in CONTROLLERS[2:] and self.sample_time is None:
             self.sample_time = models.TS
         if self.sample_time is not None and self.sample_time < self.output_dt:
             raise ConfigError("output_dt", f"must not exceed sample_time = {self.sample_time} s")
@@ -335,7 +338,11 @@ def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
                 _number("mpc.input_rate_weights", v, low=0.0, high=MAX_WEIGHT)
             except ConfigError as exc:
                 raise ConfigError(exc.field, f"entry {name}: {exc.message}") from None
+    if "weighting" in mpc:
+        _choice("mpc.weighting", mpc["weighting"], WEIGHTINGS)
     if "scale" in mpc:
+        if mpc.get("weighting", "si") != "scaled":
+            raise ConfigError("mpc.scale", 'scale factors apply only with weighting = "scaled"')
         scale = mpc["scale"]
         if not isinstance(scale, dict):
             raise ConfigError("mpc.scale", "must be a table of scale factors by state/input name")

@@ -13,6 +13,14 @@ def _dsqrtp(v):
     return 0.5 / sqrt(v) if v > 1e-12 else 0.0
 
 
+def _sqrtp_batch(v):
+    return np.where(v > 1e-12, np.sqrt(np.maximum(v, 1e-12)), 0.0)
+
+
+def _dsqrtp_batch(v):
+    return np.where(v > 1e-12, 0.5 / np.sqrt(np.maximum(v, 1e-12)), 0.0)
+
+
 STATE_NAMES = ('x', 'z', 'theta1', 'x_dot', 'z_dot', 'theta1_dot')
 INPUT_NAMES = ('F1', 'F2')
 PARAM_NAMES = ('M', 'I_M', 'L', 'g')
@@ -46,3 +54,43 @@ def f_and_jacobians(x_, u_, p_):
     Ao = [0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 1, 0, 0, c5, 0, 0, 0, 0, 0, c3, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     Bo = [0, 0, 0, 0, 0, 0, c7, c7, c4, c4, -c6, c6]
     return np.array(fo), np.array(Ao).reshape(6, 6), np.array(Bo).reshape(6, 2)
+
+
+def f_and_jacobians_batch(X, U, p_):
+    """f_and_jacobians at N points at once: X (N, n) and U (N, k) arrays in, arrays
+    (N, n), (N, n, n), (N, n, k) out — numpy ufuncs over the points."""
+    from numpy import cos, sin, sqrt, tan  # noqa: F401, F811
+    _sqrtp, _dsqrtp = _sqrtp_batch, _dsqrtp_batch  # noqa: F841
+    x, z, theta1, x_dot, z_dot, theta1_dot = X.T
+    F1, F2 = U.T
+    M, I_M, L, g = p_
+    N = X.shape[0]
+    fo = np.empty((N, 6))
+    Ao = np.zeros((N, 6, 6))
+    Bo = np.zeros((N, 6, 2))
+    c0 = F1 + F2
+    c1 = (1.0/(M))
+    c2 = c1*sin(theta1)
+    c3 = -c0*c2
+    c4 = c1*cos(theta1)
+    c5 = -c0*c4
+    c6 = (1/2)*L/I_M
+    c7 = -c2
+    fo[:, 0] = x_dot
+    fo[:, 1] = z_dot
+    fo[:, 2] = theta1_dot
+    fo[:, 3] = c3
+    fo[:, 4] = -c5 - g
+    fo[:, 5] = -c6*(F1 - F2)
+    Ao[:, 0, 3] = 1
+    Ao[:, 1, 4] = 1
+    Ao[:, 2, 5] = 1
+    Ao[:, 3, 2] = c5
+    Ao[:, 4, 2] = c3
+    Bo[:, 3, 0] = c7
+    Bo[:, 3, 1] = c7
+    Bo[:, 4, 0] = c4
+    Bo[:, 4, 1] = c4
+    Bo[:, 5, 0] = -c6
+    Bo[:, 5, 1] = c6
+    return fo, Ao, Bo

@@ -13,6 +13,14 @@ def _dsqrtp(v):
     return 0.5 / sqrt(v) if v > 1e-12 else 0.0
 
 
+def _sqrtp_batch(v):
+    return np.where(v > 1e-12, np.sqrt(np.maximum(v, 1e-12)), 0.0)
+
+
+def _dsqrtp_batch(v):
+    return np.where(v > 1e-12, 0.5 / np.sqrt(np.maximum(v, 1e-12)), 0.0)
+
+
 STATE_NAMES = ('x', 'y', 'z', 'phi', 'theta', 'psi', 'vx', 'vy', 'vz', 'p', 'q', 'r')
 INPUT_NAMES = ('U1', 'U2', 'U3', 'U4')
 PARAM_NAMES = ('M', 'J_xx', 'J_yy', 'J_zz', 'J_r', 'K_T', 'K_d', 'd', 'g')
@@ -124,3 +132,138 @@ def f_and_jacobians(x_, u_, p_):
     Ao = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, c0*c5, c8*(((c0)*(c0)) + 1), 0, 0, 0, 0, 1, c0*c1, c0*c3, 0, 0, 0, -c8, 0, 0, 0, 0, 0, 0, c3, -c1, 0, 0, 0, c5*c7, c12*c8/((c6)*(c6)), 0, 0, 0, 0, 0, c1*c7, c3*c7, 0, 0, 0, c21*(c12*c17 - c18), -c14*c48, -c20, 0, 0, 0, 0, 0, 0, 0, 0, 0, c21*(c11*c12 + c14), -c18*c48, c16, 0, 0, 0, 0, 0, 0, 0, 0, 0, c1*c48, c12*c21*c3, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, -c23*(-c26 + c42), c25*c49, 0, 0, 0, 0, 0, 0, 0, 0, 0, -c43*(-c42 + c44*r), 0, -c44*c50, 0, 0, 0, 0, 0, 0, 0, 0, 0, c45*c47, c45*c46*p, 0]
     Bo = [0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, -c15, 0, 0, 0, c19, 0, 0, 0, -c22*c9, 0, 0, 0, -c52*c59, c23*(-c62*q + 1), -c49*c64, c52*c65, c59*c66, c50*c62, c43*(c64*p + 1), -c65*c66, 0, 0, 0, c45]
     return np.array(fo), np.array(Ao).reshape(12, 12), np.array(Bo).reshape(12, 4)
+
+
+def f_and_jacobians_batch(X, U, p_):
+    """f_and_jacobians at N points at once: X (N, n) and U (N, k) arrays in, arrays
+    (N, n), (N, n, n), (N, n, k) out — numpy ufuncs over the points."""
+    from numpy import cos, sin, sqrt, tan  # noqa: F401, F811
+    _sqrtp, _dsqrtp = _sqrtp_batch, _dsqrtp_batch  # noqa: F841
+    x, y, z, phi, theta, psi, vx, vy, vz, p, q, r = X.T
+    U1, U2, U3, U4 = U.T
+    M, J_xx, J_yy, J_zz, J_r, K_T, K_d, d, g = p_
+    N = X.shape[0]
+    fo = np.empty((N, 12))
+    Ao = np.zeros((N, 12, 12))
+    Bo = np.zeros((N, 12, 4))
+    c0 = tan(theta)
+    c1 = sin(phi)
+    c2 = c1*q
+    c3 = cos(phi)
+    c4 = c3*r
+    c5 = -c1*r + c3*q
+    c6 = cos(theta)
+    c7 = (1.0/(c6))
+    c8 = c2 + c4
+    c9 = (1.0/(M))
+    c10 = sin(psi)
+    c11 = c1*c10
+    c12 = sin(theta)
+    c13 = cos(psi)
+    c14 = c13*c3
+    c15 = c9*(c11 + c12*c14)
+    c16 = -U1*c15
+    c17 = c1*c13
+    c18 = c10*c3
+    c19 = c9*(-c12*c18 + c17)
+    c20 = U1*c19
+    c21 = U1*c9
+    c22 = c3*c6
+    c23 = (1.0/(J_xx))
+    c24 = -J_zz
+    c25 = J_yy + c24
+    c26 = c25*r
+    c27 = (1.0/(K_T))
+    c28 = c27/d
+    c29 = 1.4142135623731*c28
+    c30 = U2*c29
+    c31 = U3*c29
+    c32 = -c31
+    c33 = (1.0/(K_d))
+    c34 = U4*c33
+    c35 = -U1*c27 + c34
+    c36 = -1/4*c30 - 1/4*c32 - 1/4*c35
+    c37 = -c30
+    c38 = -1/4*c31 - 1/4*c35 - 1/4*c37
+    c39 = U1*c27 + c34
+    c40 = (1/4)*c32 + (1/4)*c37 + (1/4)*c39
+    c41 = (1/4)*c30 + (1/4)*c31 + (1/4)*c39
+    c42 = J_r*(_sqrtp(c36) + _sqrtp(c38) - _sqrtp(c40) - _sqrtp(c41))
+    c43 = (1.0/(J_yy))
+    c44 = J_xx + c24
+    c45 = (1.0/(J_zz))
+    c46 = J_xx - J_yy
+    c47 = c46*q
+    c48 = c21*c6
+    c49 = c23*q
+    c50 = c43*p
+    c51 = (1/4)*J_r
+    c52 = c49*c51
+    c53 = _dsqrtp(c41)
+    c54 = -c53
+    c55 = _dsqrtp(c38)
+    c56 = _dsqrtp(c40)
+    c57 = _dsqrtp(c36)
+    c58 = -c56 + c57
+    c59 = c27*(c54 + c55 + c58)
+    c60 = -c55
+    c61 = 0.353553390593274*J_r*c28
+    c62 = c61*(-c53 - c58 - c60)
+    c63 = c56 + c57
+    c64 = c61*(c54 + c60 + c63)
+    c65 = c33*(c53 + c55 + c63)
+    c66 = c50*c51
+    fo[:, 0] = vx
+    fo[:, 1] = vy
+    fo[:, 2] = vz
+    fo[:, 3] = c0*c2 + c0*c4 + p
+    fo[:, 4] = c5
+    fo[:, 5] = c7*c8
+    fo[:, 6] = c16
+    fo[:, 7] = c20
+    fo[:, 8] = -c21*c22 + g
+    fo[:, 9] = c23*(U2 + c26*q - c42*q)
+    fo[:, 10] = c43*(U3 + c42*p - c44*p*r)
+    fo[:, 11] = c45*(U4 + c47*p)
+    Ao[:, 0, 6] = 1
+    Ao[:, 1, 7] = 1
+    Ao[:, 2, 8] = 1
+    Ao[:, 3, 3] = c0*c5
+    Ao[:, 3, 4] = c8*(((c0)*(c0)) + 1)
+    Ao[:, 3, 9] = 1
+    Ao[:, 3, 10] = c0*c1
+    Ao[:, 3, 11] = c0*c3
+    Ao[:, 4, 3] = -c8
+    Ao[:, 4, 10] = c3
+    Ao[:, 4, 11] = -c1
+    Ao[:, 5, 3] = c5*c7
+    Ao[:, 5, 4] = c12*c8/((c6)*(c6))
+    Ao[:, 5, 10] = c1*c7
+    Ao[:, 5, 11] = c3*c7
+    Ao[:, 6, 3] = c21*(c12*c17 - c18)
+    Ao[:, 6, 4] = -c14*c48
+    Ao[:, 6, 5] = -c20
+    Ao[:, 7, 3] = c21*(c11*c12 + c14)
+    Ao[:, 7, 4] = -c18*c48
+    Ao[:, 7, 5] = c16
+    Ao[:, 8, 3] = c1*c48
+    Ao[:, 8, 4] = c12*c21*c3
+    Ao[:, 9, 10] = -c23*(-c26 + c42)
+    Ao[:, 9, 11] = c25*c49
+    Ao[:, 10, 9] = -c43*(-c42 + c44*r)
+    Ao[:, 10, 11] = -c44*c50
+    Ao[:, 11, 9] = c45*c47
+    Ao[:, 11, 10] = c45*c46*p
+    Bo[:, 6, 0] = -c15
+    Bo[:, 7, 0] = c19
+    Bo[:, 8, 0] = -c22*c9
+    Bo[:, 9, 0] = -c52*c59
+    Bo[:, 9, 1] = c23*(-c62*q + 1)
+    Bo[:, 9, 2] = -c49*c64
+    Bo[:, 9, 3] = c52*c65
+    Bo[:, 10, 0] = c59*c66
+    Bo[:, 10, 1] = c50*c62
+    Bo[:, 10, 2] = c43*(c64*p + 1)
+    Bo[:, 10, 3] = -c65*c66
+    Bo[:, 11, 3] = c45
+    return fo, Ao, Bo

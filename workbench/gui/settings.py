@@ -24,10 +24,10 @@ from ..scenario import CONTROLLERS, Scenario
 
 CONTROLLER_LABELS: dict[str, str] = {
     "LQR": "lqr", "constrained LQR": "clqr", "MPC": "mpc", "A-MPC": "ampc",
-    "A-MPC (LTV)": "ampc_ltv",
+    "A-MPC (LTV)": "ampc_ltv", "NMPC": "nmpc",
 }
 """Dropdown label → scenario ``controller``."""
-MPC_CONTROLLERS = ("mpc", "ampc", "ampc_ltv")
+MPC_CONTROLLERS = CONTROLLERS[2:]
 assert set(CONTROLLER_LABELS.values()) == set(CONTROLLERS)
 
 LOG_MIN, LOG_MAX, LOG_STEP = -4.0, 3.0, 0.1

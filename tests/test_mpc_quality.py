@@ -1,0 +1,176 @@
+"""Closed-loop quality of MPC, A-MPC, LTV A-MPC and NMPC on the nonlinear plants: against an
+independent implementation's closed loops, bounds that hold, no chattering, violations
+reported, and the NMPC step against an independent solve of the same NLP."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+import models
+from controllers.mpc import THESIS_MPC, thesis_mpc
+from controllers.prediction import rk4_rollout
+from workbench import engine
+from workbench.cli import main as cli_main
+from workbench.scenario import Scenario
+
+REFERENCE = Path(__file__).parent / "data" / "reference_mpc"
+ANGLE = {"birotor_appendage": "theta1", "quadrotor_appendage": "theta"}
+TV_LIMIT = 30.0  # N, total variation of a thrust input over 10 s (issue 14)
+EXCESS_DEG, EXCESS_M = 0.5, 0.01
+
+
+def _reference(name: str) -> np.ndarray:
+    with open(REFERENCE / name, newline="") as fh:
+        rows = list(csv.reader(fh))
+    assert rows[0] == ["t", "x", "z", "theta1", "theta2", "x_dot", "z_dot", "theta1_dot",
+                       "theta2_dot", "F1", "F2", "tau"]
+    return np.array(rows[1:], float)
+
+
+# -- (1) the same problem as an independent implementation, trajectory by trajectory ---------
+@pytest.mark.parametrize("controller", ["mpc", "ampc"])
+@pytest.mark.parametrize("tilt", [10, 30, 50])
+def test_closed_loop_matches_the_independent_reference(controller, tilt):
+    """tests/data/reference_mpc (README there): the thesis' A-MPC semantics on SI weights,
+    DARE terminal cost, soft bounds at 1000 per unit. Configured the same way, our controller
+    flies the same trajectory; the remaining differences are the plant integrator (RK4 at
+    5 ms against RK45 at 1e-9) and OSQP's tolerance on two differently scaled QPs."""
+    ref = _reference(f"birotor_appendage_{controller}_theta1_{tilt}.csv")
+    summary = json.loads((REFERENCE / "summary.json").read_text())[
+        f"birotor_appendage_{controller}_theta1_{tilt}.csv"]
+    scn = Scenario(model="birotor_appendage", controller=controller, duration=10.0,
+                   output_dt=0.05, initial={"theta1": float(tilt)}, reference={"x": 1.0},
+                   mpc={"slack_weight": 1000.0})
+    r = engine.run(scn)
+    assert r.status == "ok"
+    ours = np.column_stack([r.sim.t, r.sim.x, r.sim.u])[:len(ref)]
+    err = np.abs(ours - ref).max(axis=0)
+    assert err[1:3].max() < 0.02, err  # x, z (m)
+    assert err[3:5].max() < math.radians(2), err  # θ1, θ2
+    assert err[9:12].max() < 0.3, err  # F1, F2 (N), τ (N·m)
+    tv = np.abs(np.diff(ours[:, 9])).sum()
+    assert tv == pytest.approx(summary["F1_total_variation_N"], rel=0.15, abs=0.5)
+    assert r.metrics["x"]["settling_time"] == pytest.approx(summary["x_settling_2pct_s"],
+                                                           abs=0.15)
+    assert all(v <= engine.EXCEEDED for v in r.violations.values())
+
+
+# -- (2) bounds hold and the thrusts stay smooth, every MPC controller -------------------------
+CASES = ([("birotor_appendage", p, c, t) for p in ("thesis", "consistent")
+          for c in ("mpc", "ampc", "ampc_ltv", "nmpc") for t in (10, 30, 50)]
+         + [("quadrotor_appendage", p, c, t) for p in ("thesis", "consistent")
+            for c in ("mpc", "ampc", "ampc_ltv", "nmpc") for t in (30, 50)])
+KNOWN = {("birotor_appendage", "consistent", "ampc", 50):
+         "the thesis' single frozen A-MPC model rides a period-2 (Nyquist) mode of the cheap "
+         "joint torque, which the consistent preset couples to the body: F1 varies by "
+         "about 40 N in 10 s (an independent implementation of the same A-MPC: 44 N); "
+         "ampc_ltv and nmpc fly it smoothly"}
+
+
+@pytest.mark.parametrize("model,preset,controller,tilt", [
+    pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason=KNOWN[case]))
+    if case in KNOWN else case for case in CASES])
+def test_bounds_hold_and_thrusts_stay_smooth(model, preset, controller, tilt):
+    ref = {"x": 1.0} if model.startswith("birotor") else {"x": 1.0, "y": 1.0}
+    scn = Scenario(model=model, preset=preset, controller=controller, duration=10.0,
+                   initial={ANGLE[model]: float(tilt)}, reference=ref)
+    r = engine.run(scn)
+    assert r.status == "ok", r.reason
+    m = r.model
+    for name, excess in r.violations.items():
+        if name in m.state_names:
+            limit = math.radians(EXCESS_DEG) if m.is_angle(name) else EXCESS_M
+            assert excess <= limit, (name, excess)
+        else:
+            assert excess <= 1e-9, (name, excess)  # inputs are clipped exactly
+    thrusts = [n for n in m.input_names if n in ("F1", "F2", "U1")]
+    for name in thrusts:
+        tv = float(np.abs(np.diff(r.input(name))).sum())
+        assert tv <= TV_LIMIT, (name, tv)
+    assert r.summary["thrust_total_variation"] <= TV_LIMIT
+    assert abs(r.state("x")[-1] - 1.0) < 0.05  # and it flew the step
+
+
+# -- (3) no silent violations ------------------------------------------------------------------
+def test_a_run_beyond_a_bound_says_so_everywhere(capsys, tmp_path):
+    # The thesis' first-approach LQR (E4: appendage states unweighted) swings the appendage
+    # past its 30° joint bound and asks more torque than the ±5 N·m joint can give.
+    scn = Scenario(model="birotor_appendage", controller="lqr", duration=10.0,
+                   initial={"theta1": 5.0}, reference={"x": 1.0, "z": 1.0})
+    r = engine.run(scn)
+    assert r.status == "ok"
+    lo = THESIS_MPC["birotor_appendage"]["y_min"][3]
+    assert r.violations["theta2"] == pytest.approx(lo - r.state("theta2").min())
+    assert r.violations["theta2"] > math.radians(5)
+    assert r.violations["tau"] > 1.0 and r.violations["x"] == 0.0
+    out = r.to_dict()
+    assert out["violations"] == r.violations
+    assert any(s.startswith("theta2 by") for s in engine.exceeded(r))
+    path = tmp_path / "lqr.json"
+    path.write_text(json.dumps(scn.to_dict()))
+    assert cli_main(["run", str(path)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "bounds exceeded: theta2 by" in first and "tau by" in first
+    # Within bounds: every entry present and zero, and the summary line says nothing.
+    scn = Scenario(model="birotor_appendage", controller="mpc", duration=5.0,
+                   initial={"theta1": 5.0}, reference={"x": 1.0})
+    r = engine.run(scn)
+    assert set(r.violations) == {"x", "z", "theta1", "theta2", "F1", "F2", "tau"}
+    assert max(r.violations.values()) <= engine.EXCEEDED and engine.exceeded(r) == []
+
+
+# -- (4) the NMPC step is the optimum of its NLP ------------------------------------------------
+def test_nmpc_step_matches_an_independent_solve_of_the_same_nlp():
+    """Short horizon (Np = 8, Nc = 3), far from hover: the SQP, iterated to convergence,
+    against SLSQP on the same RK4-discretized NLP (single shooting over the free moves,
+    written here from the model's f alone)."""
+    m = models.get("birotor_appendage")
+    tight = {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 100000, "polishing": True}
+    c = thesis_mpc(m, mode="nmpc", Np=8, Nc=3, x_ref={"x": 1.0, "z": -0.5},
+                   solver_settings=tight, sqp_tol=1e-9, sqp_max_iter=50)
+    x0 = m.hover()[0].copy()
+    x0[2], x0[3], x0[6], x0[7] = math.radians(25), math.radians(120), 1.5, -2.0
+    u = c.step(0.0, x0)
+    assert c.stats()["failures"] == 0 and c.stats()["sqp_iterations_max"] < 50
+    assert c.last_plan.slack.max() < 1e-7  # no bound relaxed: the hard-bounded NLP applies
+    n, k, Np, Nc = c.n, c.k, c.Np, c.Nc
+    Q = np.diag(c.Qy)
+    P = c.qp.P_N
+    blocked = np.minimum(np.arange(Np), Nc - 1)
+
+    def split(w):
+        return w.reshape(Nc, k)
+
+    def states(w):
+        return rk4_rollout(m, x0, split(w)[blocked], c.sample_time)
+
+    def cost(w):
+        U = split(w)
+        X = states(w) - c.x_ref
+        J = sum(X[i] @ Q @ X[i] for i in range(Np - 1)) + X[-1] @ P @ X[-1]
+        J += sum((U[j] - c.u_e) @ np.diag(c.Ru) @ (U[j] - c.u_e) for j in blocked)
+        dU = np.diff(np.vstack([c.u_e, U]), axis=0)
+        return J + float(np.sum(dU * dU * c.Rdu))
+
+    lo, hi = c.qp.state_lo, c.qp.state_hi
+    b = list(c.bounded)
+    cons = [{"type": "ineq", "fun": lambda w: (states(w)[:, b] - lo)[:, np.isfinite(lo)].ravel()},
+            {"type": "ineq", "fun": lambda w: (hi - states(w)[:, b])[:, np.isfinite(hi)].ravel()}]
+    bounds = [(a, z) for _ in range(Nc) for a, z in zip(c.u_min, c.u_max)]
+    w0 = np.tile(c.u_e, Nc)
+    res = minimize(cost, w0, bounds=bounds, constraints=cons, method="SLSQP",
+                   options={"ftol": 1e-14, "maxiter": 2000})
+    assert res.success or res.status == 8, res.message
+    U_ref = split(res.x)
+    assert np.allclose(c.last_plan.u, U_ref, atol=2e-3), (c.last_plan.u, U_ref)
+    assert np.allclose(u, U_ref[0], atol=2e-3)
+    assert cost(c.last_plan.u.ravel()) <= res.fun * (1 + 1e-6)  # and no worse
+    # The plan satisfies the discretized dynamics: it is a trajectory of Φ, not of a model.
+    assert np.allclose(c.last_plan.x, states(c.last_plan.u.ravel()), atol=1e-6)
