@@ -32,6 +32,8 @@ from .model import Model
 
 ODE_RTOL = 1e-8
 ODE_ATOL = 1e-9
+MAX_STEPS = 5000
+"""LSODA's default budget of internal steps between two output samples (``mxstep``)."""
 STOP_STEP = 1e-3
 DIVERGENCE_LIMIT = 1e6
 """Any state magnitude beyond this is taken as divergence."""
@@ -49,6 +51,14 @@ class IntegratorFailure(Divergence):
     """The ODE solver could not continue: a numerical fault, not the vehicle's motion."""
 
 
+class _NonFinite(Exception):
+    """Raised inside LSODA's right-hand side to stop it at a non-finite derivative."""
+
+    def __init__(self, t: float, what: str) -> None:
+        super().__init__(what)
+        self.t, self.what = t, what
+
+
 class Plant:
     """A model integrated in time, nonlinear or linearized at hover.
 
@@ -60,15 +70,21 @@ class Plant:
         ``linear`` integrates ẋ = A (x − x_e) + B (u − u_e) with A, B at hover.
     lower, upper : (k,) arrays, optional
         Input saturation applied to whatever the controller asks (−inf/inf: none).
+    max_steps : int
+        LSODA's budget of internal steps between two output samples (continuous laws);
+        beyond it the run ends as an :class:`IntegratorFailure` (scenario ``lqr.max_steps``).
     """
 
     def __init__(self, model: Model, kind: str = "nonlinear",
-                 lower: Sequence[float] | None = None, upper: Sequence[float] | None = None
-                 ) -> None:
+                 lower: Sequence[float] | None = None, upper: Sequence[float] | None = None,
+                 *, max_steps: int = MAX_STEPS) -> None:
         if kind not in ("nonlinear", "linear"):
             raise ValueError(f"plant kind {kind!r}: expected 'nonlinear' or 'linear'")
+        if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+            raise ValueError(f"max_steps must be a whole number ≥ 1, got {max_steps!r}")
         self.model = model
         self.kind = kind
+        self.max_steps = max_steps
         k = model.n_inputs
         self.lower = [-math.inf] * k if lower is None else [float(v) for v in lower]
         self.upper = [math.inf] * k if upper is None else [float(v) for v in upper]
@@ -194,20 +210,11 @@ class Plant:
                     rows.append(x)
                 ys = np.array(rows)
             else:
-                f, sat = self._f, self.saturate_array
-                with warnings.catch_warnings():  # its warning only says "see full_output"
-                    warnings.simplefilter("ignore", ODEintWarning)
-                    ys, info = odeint(lambda y, t: f(y.tolist(), sat(law(y)).tolist()), x,
-                                      seg, rtol=ODE_RTOL, atol=ODE_ATOL, mxstep=5000,
-                                      full_output=True)
-                if info["message"] != "Integration successful.":
-                    why = info["message"].replace(" (perhaps wrong Dfun type)", "")  # no Dfun
-                    exc = IntegratorFailure(float(seg[0]), (
-                        f"the integrator (LSODA) gave up before t = {seg[-1]:.2f} s: {why} "
-                        "The closed loop is too stiff or too fast to integrate at rtol 1e-8 "
-                        "(extreme weights or gains?)"))
+                try:
+                    ys = self._lsoda(x, law, seg)
+                except IntegratorFailure as exc:
                     exc.states = out[:i + 1]  # type: ignore[attr-defined]
-                    raise exc
+                    raise
             out[i + 1:j + 1] = ys[1:]
             x = ys[-1].tolist()
             start, i = i, j
@@ -217,6 +224,43 @@ class Plant:
                 exc.states = out[:i + 1]  # type: ignore[attr-defined]
                 raise
         return out
+
+    def _lsoda(self, x: list, law: Callable[[np.ndarray], np.ndarray], seg: np.ndarray
+               ) -> np.ndarray:
+        """States (len(seg), n) at the times ``seg`` from ``x`` at ``seg[0]``, by LSODA.
+
+        A non-finite derivative stops it at once (NaN would otherwise pass LSODA's error
+        test unnoticed and come out as states), and so does its step budget: both are
+        :class:`IntegratorFailure`, whatever the CPU.
+        """
+        f, sat, names = self._f, self.saturate_array, self.model.state_names
+
+        def rhs(y: np.ndarray, t: float) -> list:
+            u = sat(law(y))
+            xd = f(y.tolist(), u.tolist())
+            if not math.isfinite(sum(xd)):  # one sum per call: NaN and ±inf both show
+                if not np.all(np.isfinite(u)):
+                    raise _NonFinite(t, "the control law returned a non-finite input")
+                bad = ", ".join(n for n, v in zip(names, xd) if not math.isfinite(v))
+                raise _NonFinite(t, f"the plant's right-hand side is not finite (d/dt of "
+                                 f"{bad}): a numerical fault of the model or its parameters")
+            return xd
+
+        try:
+            with warnings.catch_warnings():  # its warning only says "see full_output"
+                warnings.simplefilter("ignore", ODEintWarning)
+                ys, info = odeint(rhs, x, seg, rtol=ODE_RTOL, atol=ODE_ATOL,
+                                  mxstep=self.max_steps, full_output=True)
+        except _NonFinite as exc:
+            raise IntegratorFailure(float(exc.t), exc.what) from None
+        if info["message"] != "Integration successful.":
+            why = info["message"].replace(" (perhaps wrong Dfun type)", "")  # no Dfun
+            raise IntegratorFailure(float(seg[0]), (
+                f"the integrator (LSODA) gave up before t = {seg[-1]:.2f} s: {why} Its budget "
+                f"is {self.max_steps} steps between two output samples (lqr.max_steps = "
+                f"{self.max_steps}); the closed loop is too stiff or too fast to integrate at "
+                "rtol 1e-8 within it (extreme weights or gains?)"))
+        return ys
 
 
 def divergence_reason(model: Model, states: np.ndarray, *, singular: bool = True) -> str | None:

@@ -130,10 +130,45 @@ def test_numerical_error_inside_a_step_ends_the_run_with_where_it_happened():
 
 
 def test_integrator_giving_up_is_a_failure_not_a_divergence():
-    # Q = 1e10 on every quadrotor state: a closed loop LSODA cannot follow at rtol 1e-8.
-    r = run(Scenario.from_dict({"model": "quadrotor", "weights": {"Q": [1e10] * 12},
-                                "initial": {"theta": 5.0}, "duration": 4.0}))
+    # A step budget the scenario sets, not a loop that happens to be too stiff on this CPU:
+    # LSODA's first step at rtol 1e-8 is below 1e-6 s, so a budget of one step per output
+    # interval cannot cover the first 0.01 s on any machine.
+    r = run(Scenario.from_dict({"model": "quadrotor", "initial": {"theta": 5.0},
+                                "duration": 4.0, "lqr": {"max_steps": 1}}))
     assert r.status == "failed"
     assert "integrator (LSODA) gave up" in r.reason and "Excess work done" in r.reason
+    assert "lqr.max_steps = 1" in r.reason
     assert "Dfun" not in r.reason
-    assert 0 < r.sim.t[-1] < 4.0 and np.all(np.isfinite(r.sim.x))
+    assert r.sim.t[-1] == 0.0 and np.all(np.isfinite(r.sim.x))  # x(0) is kept
+    # The same run with the default budget flies: the budget, not the loop, stopped it.
+    assert run(Scenario.from_dict({"model": "quadrotor", "initial": {"theta": 5.0},
+                                   "duration": 4.0})).status == "ok"
+
+
+def test_step_budget_is_checked_and_needs_a_continuous_law():
+    from models import ConfigError
+
+    for bad in (0, -1, 2.5, True, "10", 10**7):
+        with pytest.raises(ConfigError) as err:
+            Scenario.from_dict({"model": "birotor", "lqr": {"max_steps": bad}})
+        assert err.value.field == "lqr.max_steps" and "[1, 1000000]" in err.value.message
+    with pytest.raises(ConfigError) as err:
+        Scenario.from_dict({"model": "birotor", "sample_time": 0.05, "lqr": {"max_steps": 10}})
+    assert err.value.field == "lqr.max_steps" and "continuous" in err.value.message
+
+
+def test_non_finite_right_hand_side_is_a_failure_saying_where(monkeypatch):
+    # A plant whose right-hand side turns NaN once x passes 0.5 m (on the way to x = 1):
+    # a numerical fault of the plant, reported as such, not as the vehicle diverging.
+    s = setup(Scenario.from_dict({"model": "birotor", "reference": {"x": 1.0},
+                                  "duration": 6.0}))
+    f = s.model.f_list
+    monkeypatch.setattr(s.model, "f_list",
+                        lambda x, u: [math.nan] * len(x) if x[0] > 0.5 else f(x, u))
+    res = simulate(Plant(s.model, "nonlinear"), s.controller, s.x0, 6.0)
+    assert res.status == "failed", res.reason
+    assert "right-hand side is not finite" in res.reason and "x, z, theta1" in res.reason
+    assert res.reason.startswith("t = ")
+    t_fault = float(res.reason.split("t = ")[1].split(" s")[0])
+    assert 0.0 < t_fault < 6.0
+    assert res.t[-1] <= t_fault and np.all(np.isfinite(res.x))  # the states before it kept

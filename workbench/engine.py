@@ -18,7 +18,7 @@ import models
 from controllers import LQR, SimResult, diagonal, lqr_gain, scaled, simulate, spans
 from controllers.weights import bryson
 from models import ConfigError, Model
-from models.plant import Plant
+from models.plant import MAX_STEPS, Plant
 
 from . import defaults
 from .metrics import quadratic_cost, step_metrics, thrust_effort
@@ -219,7 +219,7 @@ def setup(scn: Scenario) -> Setup:
     x0 = _vector_by_name(model, scn.initial, x_e)
     x_ref = _vector_by_name(model, scn.reference, x_e)
     lo, hi = input_bounds(model, scn)
-    plant = Plant(model, scn.plant, lo, hi)
+    plant = Plant(model, scn.plant, lo, hi, max_steps=scn.lqr.get("max_steps", MAX_STEPS))
     gain = None
     if scn.controller in MPC_CONTROLLERS:
         from .mpc_setup import build_mpc

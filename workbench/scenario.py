@@ -24,6 +24,9 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
 
     [params]                        # model parameter overrides, e.g. joint_stop = true
 
+    [lqr]                           # design = "continuous" | "discrete" (needs sample_time),
+                                    # max_steps = 5000 (LSODA steps per output sample)
+
     [mpc]                           # Np, Nc (1 … MAX_HORIZON steps), input_rate_weights,
                                     # soft, slack_weight, terminal, scale, max_iter
 
@@ -60,12 +63,14 @@ MAX_WEIGHT = 1e12
 """Largest weight entry (Q, R, rate weights): beyond it the Riccati equations lose digits."""
 MAX_ITER = 100_000
 """Largest ``[mpc] max_iter`` (OSQP iterations of a warm-started step)."""
+MAX_LSODA_STEPS = 1_000_000
+"""Largest ``[lqr] max_steps`` (LSODA steps between two output samples; default 5000)."""
 
 _TOP_KEYS = ("name", "description", "model", "preset", "controller", "duration", "plant",
              "sample_time", "output_dt", "weights", "initial", "reference", "limits", "params",
              "mpc", "lqr")
 _WEIGHT_KEYS = ("Q", "R", "scaling", "bryson")
-_LQR_KEYS = ("design",)
+_LQR_KEYS = ("design", "max_steps")
 _MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "scale",
              "max_iter")
 
@@ -170,6 +175,11 @@ class Scenario:
             _choice("lqr.design", self.lqr["design"], ("continuous", "discrete"))
             if self.lqr["design"] == "discrete" and self.sample_time is None:
                 raise ConfigError("lqr.design", "a discrete LQR needs sample_time > 0")
+        if "max_steps" in self.lqr:
+            _whole("lqr.max_steps", self.lqr["max_steps"], 1, MAX_LSODA_STEPS)
+            if self.sample_time is not None:
+                raise ConfigError("lqr.max_steps", "bounds LSODA on a continuous law; this "
+                                  f"scenario is sampled (sample_time = {self.sample_time} s)")
         if "scaling" in self.weights:
             _choice("weights.scaling", self.weights["scaling"], ("none", "spans"))
         if "bryson" in self.weights and not isinstance(self.weights["bryson"], bool):
