@@ -1,6 +1,7 @@
 """Metric definitions on signals with known answers."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -46,3 +47,35 @@ def test_quadratic_cost_of_a_constant_error():
     u = np.zeros((201, 1))
     total, mean = quadratic_cost(t, x, u, np.zeros(2), np.zeros(1), np.eye(2), np.eye(1))
     assert total == pytest.approx(4.0) and mean == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("noise", [0.0, 1e-15, 1e-9])
+def test_a_signal_that_never_leaves_the_band_has_no_step_figures(noise):
+    # Numerical noise around a state that starts at its set point and stays there (y, φ, ψ
+    # of a quadrotor flying an x step): no settling time, overshoot or steady-state error.
+    y = noise * np.sin(7 * T) * np.exp(-0.1 * T)
+    m = step_metrics(T, y, 0.0)
+    for key in ("settling_time", "overshoot_pct", "steady_state_error_pct",
+                "zero_crossing_first", "zero_crossing_last"):
+        assert m[key] is None, (key, m[key])
+    assert m["abs_max"] == pytest.approx(abs(y).max())  # the extremes are still reported
+
+
+def test_a_real_excursion_from_the_set_point_still_settles():
+    # z of a bi-rotor flying an x step: starts at its set point, dips 2 cm, comes back.
+    y = -0.02 * T * np.exp(-T)
+    m = step_metrics(T, y, 0.0)
+    assert m["settling_time"] is not None and 3.0 < m["settling_time"] < 10.0
+    assert m["overshoot_pct"] is None and m["steady_state_error_pct"] is None  # no step
+
+
+def test_q2_lqr_scenario_reports_no_settling_time_for_the_untouched_states():
+    from workbench import Scenario, run
+
+    r = run(Scenario.from_file(Path(__file__).resolve().parents[1] / "static" / "scenarios"
+                               / "quadrotor_appendage_lqr.toml"))
+    assert r.status == "ok"
+    for name in ("y", "phi", "psi", "phi_a", "vy", "p", "r", "phi_a_dot"):
+        assert np.abs(r.state(name)).max() < 1e-9, name  # x/z/θ only: these stay put
+        assert r.metrics[name]["settling_time"] is None, (name, r.metrics[name])
+    assert r.metrics["x"]["settling_time"] is not None

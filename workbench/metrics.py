@@ -5,6 +5,10 @@
 * ``settling_time`` — first time after which the response stays within 2 % of the step
   size around the set point (MATLAB ``stepinfo`` default, which the thesis used); for a
   signal that starts at its set point (no step), within 2 % of its largest deviation.
+* A signal that never leaves the band ±QUIET_BAND (SI units) around its start and its set
+  point has no step figures at all: settling time, overshoot, steady-state error and zero
+  crossings are None (``—`` in tables, null in JSON). Rounding noise (y, φ, ψ of a
+  quadrotor flying an x step stay below 1e-12) is not a response to be timed.
 * ``steady_state_error_pct`` — |y(T) − r| at the end of the run, in percent of the step.
 * ``zero_crossing_first`` / ``zero_crossing_last`` — first and last sign change of
   y − r (linearly interpolated), counting only changes between excursions beyond 2 % of
@@ -25,6 +29,9 @@ import control as ct
 import numpy as np
 
 SETTLING_BAND = 0.02
+QUIET_BAND = 1e-6
+"""m, rad, m/s, rad/s: far below anything these vehicles resolve, far above rounding and
+the integrator's atol (1e-9). A signal within it of both y(0) and r has not moved."""
 
 
 def crossings(t: np.ndarray, e: np.ndarray, band: float = 0.0) -> list[float]:
@@ -56,18 +63,22 @@ def step_metrics(t: np.ndarray, y: np.ndarray, r: float) -> dict[str, float | No
     y0 = float(y[0])
     step = r - y0
     e = y - r
-    cross = crossings(t, e, band=SETTLING_BAND * float(np.abs(e).max()))
     out: dict[str, float | None] = {
         "peak_min": float(y.min()),
         "peak_max": float(y.max()),
         "abs_max": float(np.abs(y).max()),
         "final": float(y[-1]),
-        "zero_crossing_first": cross[0] if cross else None,
-        "zero_crossing_last": cross[-1] if cross else None,
+        "zero_crossing_first": None,
+        "zero_crossing_last": None,
         "overshoot_pct": None,
         "settling_time": None,
         "steady_state_error_pct": None,
     }
+    if np.abs(e).max() <= QUIET_BAND and np.abs(y - y0).max() <= QUIET_BAND:
+        return out  # never moved: no step, no response to time
+    cross = crossings(t, e, band=SETTLING_BAND * float(np.abs(e).max()))
+    if cross:
+        out["zero_crossing_first"], out["zero_crossing_last"] = cross[0], cross[-1]
     if abs(step) < 1e-9:
         # Regulation with no step: settle to 2 % of the largest deviation instead.
         dev = np.abs(e)
