@@ -38,6 +38,7 @@ from typing import Any, Union
 
 import numpy as np
 
+import static
 from models.errors import ConfigError
 
 __all__ = [
@@ -54,8 +55,8 @@ __all__ = [
 EPS = 1e-9
 """Geometric tolerance (m): overlaps thinner than this count as touching, not intersecting."""
 
-MAPS_DIR = Path(__file__).resolve().parent.parent / "static" / "maps"
-"""Folder of the shipped maps (``static/maps/*.json``)."""
+MAPS_DIR = static.folder("maps")
+"""Folder of the shipped maps (``static/maps/*.json``), found through the installed package."""
 
 _MAP_KEYS = ("name", "description", "bounds", "obstacles", "start", "goal")
 _REQUIRED_KEYS = ("bounds", "start", "goal")
@@ -825,8 +826,18 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 def list_maps() -> tuple[str, ...]:
-    """Names of the shipped maps in ``static/maps``."""
-    return tuple(sorted(p.stem for p in MAPS_DIR.glob("*.json")))
+    """Names of the shipped maps in ``static/maps``.
+
+    Raises
+    ------
+    ConfigError
+        ``map`` when there are none: the installation lacks its data.
+    """
+    names = tuple(sorted(p.stem for p in MAPS_DIR.glob("*.json")))
+    if not names:
+        raise ConfigError("map", f"no shipped maps in {MAPS_DIR}: this installation lacks "
+                          "its data (static/maps); reinstall appendage-workbench")
+    return names
 
 
 def load_shipped_map(name: Any) -> ObstacleMap:

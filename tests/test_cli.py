@@ -11,11 +11,11 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "static" / "scenarios"
 
 
-def workbench(*args, cwd=ROOT):
+def workbench(*args, cwd=ROOT, env=None):
     return subprocess.run([sys.executable, "-m", "workbench", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300,
                           env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin",
-                               "PYTHONPATH": str(ROOT)})
+                               "PYTHONPATH": str(ROOT), **(env or {})})
 
 
 def test_run_json_has_the_contract_keys():
@@ -99,8 +99,11 @@ def test_bench_json_lqr_keys():
     assert p.returncode == 0, p.stderr
     figures = json.loads(p.stdout)
     for name in ("birotor", "birotor_appendage", "quadrotor", "quadrotor_appendage"):
-        assert figures[f"lqr_rtf.{name}"] > 1.0
-    assert all(isinstance(v, float) for v in figures.values())
+        for key in ("lqr_rtf", "lqr_run20s_ms", "lqr_speedup_vs_solve_ivp",
+                    "lqr_max_diff_vs_solve_ivp"):
+            assert isinstance(figures[f"{key}.{name}"], float), (key, name)  # measured
+    assert figures["bench_failures"] == 0 and figures["bench_goals_missed"] == 0
+    assert "== lqr" in p.stderr  # the log goes to stderr, stdout is the JSON alone
 
 
 def _serve_output(*args: str, wait_for: tuple[str, ...]) -> tuple[str, str]:
@@ -144,3 +147,44 @@ def test_serve_says_clearly_when_it_is_reachable_from_other_machines():
     stdout, stderr = _serve_output("--port", "0", wait_for=("Ctrl-C stops",))
     assert "bound to 127.0.0.1: only this machine can connect" in stdout
     assert "WARNING" not in stderr
+
+
+def test_run_takes_a_shipped_scenario_by_name(tmp_path):
+    p = workbench("run", "--list", cwd=tmp_path)
+    assert p.returncode == 0 and p.stdout.split() == sorted(
+        f.stem for f in SCENARIOS.glob("*.toml"))
+    p = workbench("run", "quadrotor_lqr", "--json", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["scenario"]["model"] == "quadrotor"
+    p = workbench("run", "quadrotor_lqt", cwd=tmp_path)
+    assert p.returncode == 2 and p.stderr.startswith("error: scenario: no such file or shipped")
+    assert "did you mean 'quadrotor_lqr'" in p.stderr and "birotor_lqr" in p.stderr
+
+
+def test_a_single_flight_refuses_a_repeated_theta1():
+    p = workbench("plan", "thesis", "--theta1", "0", "--theta1", "15")
+    assert p.returncode == 2
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --theta1:") and "--monte-carlo" in lines[0]
+    assert "repeatable with --monte-carlo only" in " ".join(workbench("plan", "--help").stdout.split())
+
+
+def test_exit_statuses_are_documented():
+    top = " ".join(workbench("--help").stdout.split())
+    assert "3 the command ran but its outcome is not ok" in top and "2 bad input" in top
+    run_help = " ".join(workbench("run", "--help").stdout.split())
+    assert "exit status" in run_help and '3 it ended "diverged", "failed"' in run_help
+    assert "3 the flight did not reach the goal" in " ".join(
+        workbench("plan", "--help").stdout.split())
+    assert "bench_failures" in " ".join(workbench("bench", "--help").stdout.split())
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "65", "2.5"])
+def test_a_bad_engine_processes_variable_is_an_error(value):
+    p = workbench("serve", "--port", "0", env={"WORKBENCH_ENGINE_PROCESSES": value})
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "error: $WORKBENCH_ENGINE_PROCESSES: must be a whole number in [0, 64]"), p.stderr
+    assert "WORKBENCH_ENGINE_PROCESSES if set" in " ".join(
+        workbench("serve", "--help").stdout.split())

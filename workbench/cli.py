@@ -12,6 +12,12 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+EXIT_STATUSES = """exit status: 0 done (a run ended "ok", a plan reached its goal, every bench
+figure measured); 1 internal error (one line; --debug shows the traceback); 2 bad input (one
+line "error: <field>: <what is allowed>"); 3 the command ran but its outcome is not ok (a run
+ended "diverged", "failed" or "cancelled", a flight did not reach its goal, a bench figure
+could not be measured or missed its goal: the output says which)."""
+
 os.environ.setdefault("MPLBACKEND", "Agg")  # python-control imports matplotlib
 # The engine's matrices are small (≤ 30×30, sparse QPs): BLAS threads only add contention
 # (measured: 25× slower A-MPC steps on a loaded 2-core machine). Parallel work uses
@@ -21,10 +27,19 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .engine import run
-    from .scenario import Scenario
+    from models import ConfigError
 
-    scn = Scenario.from_file(args.scenario)
+    from .engine import run
+    from .scenario import Scenario, scenario_path, shipped_scenarios
+
+    if args.list:
+        for name in shipped_scenarios():
+            print(name)
+        return 0
+    if args.scenario is None:
+        raise ConfigError("scenario", "give a scenario file or the name of a shipped one "
+                          f"({', '.join(shipped_scenarios())})")
+    scn = Scenario.from_file(scenario_path(args.scenario))
     result = run(scn)
     if args.out:
         for path in result.write(args.out, stem=Path(args.scenario).stem):
@@ -76,19 +91,31 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import run_bench
 
     figures = run_bench(quick=args.quick, only=args.only,
-                        log=None if args.json else (lambda s: print(s, flush=True)))
+                        log=(lambda s: print(s, file=sys.stderr, flush=True)) if args.json
+                        else (lambda s: print(s, flush=True)))
     if args.json:
-        print(json.dumps(figures, sort_keys=True))
-    return 0
+        print(json.dumps(figures, sort_keys=True, allow_nan=False))
+    return 3 if figures["bench_failures"] or figures["bench_goals_missed"] else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="workbench", description=__doc__.splitlines()[0])
+    # Every sub-command is part of the package: a module that fails to import is a broken
+    # installation and must say so (main), not vanish from the choices.
+    from .plan_cli import add_plan_parser
+    from .server import add_serve_parser
+
+    p = argparse.ArgumentParser(prog="workbench", description=__doc__.splitlines()[0],
+                                epilog=EXIT_STATUSES)
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", required=True)
 
-    r = sub.add_parser("run", help="run one scenario file (TOML or JSON)")
-    r.add_argument("scenario", help="scenario file")
+    r = sub.add_parser("run", help="run one scenario file (TOML or JSON) or a shipped scenario",
+                       epilog="exit status: 0 the run ended \"ok\"; 2 bad input; 3 it ended "
+                       "\"diverged\", \"failed\" or \"cancelled\" (the result still "
+                       "prints, with its reason)")
+    r.add_argument("scenario", nargs="?",
+                   help="scenario file, or the name of a shipped scenario (see --list)")
+    r.add_argument("--list", action="store_true", help="list the shipped scenarios")
     r.add_argument("--json", action="store_true", help="print the result as JSON")
     r.add_argument("--out", metavar="DIR", help="write JSON, CSV and a plotly HTML into DIR")
     r.set_defaults(func=_cmd_run)
@@ -101,31 +128,34 @@ def build_parser() -> argparse.ArgumentParser:
                     help="Monte Carlo runs per angle (default: the experiment's, 100)")
     rp.set_defaults(func=_cmd_reproduce)
 
-    b = sub.add_parser("bench", help="measure speed; figures and ratios")
-    b.add_argument("--json", action="store_true", help="one flat JSON object of numbers")
-    b.add_argument("--quick", action="store_true", help="fewer repetitions")
+    b = sub.add_parser("bench", help="measure speed; figures and ratios",
+                       epilog="A figure that could not be measured is null in --json and "
+                       "counted in bench_failures; a promise missed (memory_growth_ratio "
+                       "> 1.10) is counted in bench_goals_missed. exit status: 0 all "
+                       "measured and kept; 2 bad input; 3 otherwise.")
+    b.add_argument("--json", action="store_true",
+                   help="one flat JSON object of numbers (null: not measured); the log goes "
+                   "to stderr")
+    b.add_argument("--quick", action="store_true", help="fewer repetitions (every group)")
     b.add_argument("--only", action="append", help="run only these groups (repeatable)")
     b.set_defaults(func=_cmd_bench)
 
-    try:
-        from .server import add_serve_parser
-    except ImportError:  # the GUI module is optional at this layer
-        pass
-    else:
-        add_serve_parser(sub)
-    try:
-        from .plan_cli import add_plan_parser
-    except ImportError:
-        pass
-    else:
-        add_plan_parser(sub)
+    add_serve_parser(sub)
+    add_plan_parser(sub)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     from models import ConfigError
 
-    parser = build_parser()
+    try:
+        parser = build_parser()
+    except ImportError as exc:  # a broken installation: say which module, not "invalid choice"
+        if "--debug" in (sys.argv[1:] if argv is None else argv):
+            raise
+        print(f"error: internal: cannot load the command line: {type(exc).__name__}: {exc} "
+              "(a broken installation? rerun with --debug)", file=sys.stderr)
+        return 1
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -1,4 +1,5 @@
-"""Per-model defaults the thesis uses when a scenario leaves a setting out."""
+"""Per-model defaults the thesis uses when a scenario leaves a setting out, and where the
+browser departs from them (and why)."""
 
 from __future__ import annotations
 
@@ -22,3 +23,14 @@ INPUT_BOUNDS: dict[str, tuple[list[float], list[float]]] = {
     "quadrotor": ([0, -5, -5, -0.55], [100, 5, 5, 0.55]),
     "quadrotor_appendage": ([0, -5, -5, -0.55, -5, -5], [100, 5, 5, 0.55, 5, 5]),
 }
+
+GUI_LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
+    # Where the first-approach weights do not fly from the GUI's default scenario (5° tilt,
+    # unit step in x): with Q2's appendage states unweighted, the nonlinear plant drifts to
+    # the appendage's singularity (E15; θa passes −180° at t ≈ 2 s). 0.1 on the appendage
+    # angles and rates, as Table 6.5's rows 6–8 and Fig. 6.11's third case use, flies. The
+    # engine's default (a scenario file without [weights]) stays the thesis' first approach.
+    "quadrotor_appendage": ([1, 1, 1, 1, 1, 1, 0.1, 0.1, 1, 1, 1, 1, 1, 1, 0.1, 0.1],
+                            [1, 1, 1, 1, 0.01, 0.01]),
+}
+"""The browser's LQR / constrained-LQR weights per model (others: :data:`LQR_WEIGHTS`)."""

@@ -25,12 +25,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+import static
 from models import ConfigError
 
 from .engine import Result, run
 from .scenario import Scenario
 
-EXPERIMENT_DIR = Path(__file__).resolve().parent.parent / "static" / "experiments"
+EXPERIMENT_DIR = static.folder("experiments")
+"""Folder of the experiment files, found through the installed package."""
 
 
 @dataclass
@@ -49,9 +51,21 @@ class Experiment:
 
 
 def list_experiments(directory: Path = EXPERIMENT_DIR) -> list[Experiment]:
-    """All experiments, in file-name order (the thesis' order)."""
+    """All experiments, in file-name order (the thesis' order).
+
+    Raises
+    ------
+    ConfigError
+        ``experiments`` when there are none (the installation lacks its data), or the field
+        of a malformed file.
+    """
     out = []
-    for path in sorted(directory.glob("*.toml")):
+    paths = sorted(directory.glob("*.toml"))
+    if not paths:
+        raise ConfigError("experiments", f"no experiment files in {directory}: this "
+                          "installation lacks its data (static/experiments); reinstall "
+                          "appendage-workbench")
+    for path in paths:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
         for key in ("id", "title", "kind"):
             if key not in data:

@@ -9,8 +9,9 @@ the new plotly figure handed to viser (metrics table included), debounce include
 Figures
 -------
 ``gui_latency_ms.lqr``
-    Worst model's median, LQR, 10 s run of the default scenario (θ(0) = 5°, 1 m step in x,
-    thesis weights; goal ≤ 150 ms); per model ``gui_latency_ms.lqr.<model>``.
+    Worst model's median, LQR, 10 s run of the browser's default scenario (θ(0) = 5°, 1 m
+    step in x, the thesis' weights; for Q2 the browser's, 0.1 on the appendage:
+    ``defaults.GUI_LQR_WEIGHTS``; goal ≤ 150 ms); per model ``gui_latency_ms.lqr.<model>``.
 ``gui_latency_ms.ampc``
     Median for a 10 s A-MPC run of the appendage bi-rotor (goal ≤ 1.5 s).
 ``gui_sessions_sustained``
@@ -22,6 +23,7 @@ Figures
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import statistics
 import sys
@@ -116,7 +118,7 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         changes = 4 if quick else 10
-        worst = 0.0
+        worst: float = 0.0
         for model in models.NAMES:
             (s,) = _sessions(server, 1, model)
             try:
@@ -125,26 +127,13 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
                 s.close()
             med = statistics.median(lat) if lat else float("nan")
             out[f"gui_latency_ms.lqr.{model}"] = med
-            worst = max(worst, med)
+            worst = max(worst, med) if math.isfinite(med) else float("nan")  # NaN: unmeasured
             if log:
                 log(f"LQR, {model:<20} change → figure sent: median {med:6.1f} ms, "
                     f"p95 {_p95(lat):6.1f} ms ({len(lat)} changes; goal ≤ {GOAL_LQR_MS:.0f})")
         out["gui_latency_ms.lqr"] = worst
-        # The thesis' Q2 weights leave the pendulum unweighted: a stiff loop that LSODA
-        # integrates slowly. With 0.1 on it (the engine bench's choice) for comparison:
-        q2 = [1, 1, 1, 1, 1, 1, 0.1, 0.1, 1, 1, 1, 1, 1, 1, 0.1, 0.1]
-        weights = {"Q": q2, "R": [1] * 4 + [0.01] * 2}
-        (s,) = _sessions(server, 1, "quadrotor_appendage", weights=weights)
-        try:
-            lat = _latencies(s, changes)
-        finally:
-            s.close()
-        out["gui_latency_ms.lqr.quadrotor_appendage_weighted"] = statistics.median(lat)
-        if log:
-            log(f"LQR, quadrotor_appendage with the pendulum weighted 0.1: median "
-                f"{statistics.median(lat):6.1f} ms")
-
         (s,) = _sessions(server, 1, "birotor_appendage", controller="ampc", duration=10.0)
+        out["gui_latency_ms.ampc"] = float("nan")  # unless measured below
         try:
             if s.result is not None and s.result.scenario.controller == "ampc":
                 lat = _latencies(s, 2 if quick else 4)
@@ -154,7 +143,7 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
                     log(f"A-MPC 10 s, birotor_appendage: median {med:6.0f} ms "
                         f"(goal ≤ {GOAL_AMPC_MS:.0f})")
             elif log:
-                log(f"A-MPC: not measured ({s.message})")
+                log(f"A-MPC: NOT MEASURED ({s.message})")
         finally:
             s.close()
 

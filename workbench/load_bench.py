@@ -23,16 +23,19 @@ Figures
 ``load_crosstalk``
     Results delivered to a session that carry another session's weights (must be 0).
 ``memory_growth_ratio``
-    Server RSS after 1000 re-runs over RSS after 100 (total over the sessions; quick mode:
-    300 over 50), with ``load_rss_mib_<n>`` the readings.
+    Resident memory of the server *and its engine worker processes* (every descendant of
+    the ``serve`` process: workers and the forkserver) after 1000 re-runs over the same
+    after 100 (re-runs counted over all sessions; quick mode: 300 over 50), with
+    ``load_rss_mib_<n>`` the readings. The README promises ≤ 1.10; ``workbench bench``
+    counts a ratio above it in ``bench_goals_missed``.
 
 Also: ``load_paced_latency_ms_p50`` / ``_p95`` (then each session one change a second,
 staggered: a lighter, steadier load, same goal), ``load_reruns`` and ``load_reruns_per_s``
 (closed loop), ``load_server_cpu_ms_per_rerun`` (from ``/proc/<pid>/stat``),
 ``load_client_cpu_ms_per_rerun`` (this process), ``load_missed`` (no result in 30 s),
-``load_rss_mib_idle`` / ``_connected`` / ``_after_disconnect``, ``load_rss_mib_children``
-(the server's child processes, e.g. its engine workers, after the closed loop: the other
-RSS figures are the server process alone), ``load_connect_s``,
+``load_rss_mib_idle`` / ``_connected`` / ``_after_disconnect`` (server and workers, as
+``load_rss_mib_<n>``), ``load_rss_mib_children`` (the workers alone, after the closed
+loop), ``load_connect_s``,
 ``load_machine_loadavg`` (before starting: other work on the machine shows in the figures).
 
 ``serve`` runs the engine part of every re-run in two worker processes
@@ -70,7 +73,6 @@ SESSIONS = 8
 GOAL_P95_MS = 300.0
 MODEL = "birotor_appendage"
 WEIGHT = "z"
-ROOT = Path(__file__).resolve().parents[1]
 _Q = re.compile(r"Q = diag\(([^)]*)\)")
 
 
@@ -204,7 +206,7 @@ class ServerProcess:
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "workbench", "serve", "--host", "127.0.0.1",
              "--port", str(self.port)],
-            cwd=ROOT, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True, encoding="utf-8", errors="replace")
         self.output: deque[str] = deque(maxlen=200)
         self._url = threading.Event()
@@ -244,10 +246,16 @@ class ServerProcess:
         return f"ws://127.0.0.1:{self.port}"
 
     def rss_mib(self) -> float:
+        """Resident memory (MiB) of the server process alone."""
         for line in Path(f"/proc/{self.proc.pid}/status").read_text().splitlines():
             if line.startswith("VmRSS:"):
                 return int(line.split()[1]) / 1024.0
         return float("nan")
+
+    def total_rss_mib(self) -> float:
+        """Resident memory (MiB) of the server and all its descendants (engine workers):
+        what ``serve`` costs, wherever the engine runs."""
+        return self.rss_mib() + self.children_rss_mib()
 
     def descendants(self) -> list[int]:
         """Pids of the server's child processes and theirs (engine workers, forkserver)."""
@@ -341,10 +349,11 @@ def _closed_loop(sessions: list[LoadSession], server: ServerProcess, marks: Sequ
                                   or time.perf_counter() - start > time_cap
                                   or not any(t.is_alive() for t in threads), timeout=time_cap)
                 count = done[0]
-            readings[mark] = server.rss_mib()
-            late = "" if count >= mark else f" (only {count}: cap {time_cap:.0f} s or values out)"
-            say(f"  after {count:5d} re-runs ({time.perf_counter() - start:5.1f} s): server "
-                f"RSS {readings[mark]:.0f} MiB{late}")
+            readings[mark] = server.total_rss_mib() if count >= mark else float("nan")
+            late = "" if count >= mark else (f" (only {count}: cap {time_cap:.0f} s or values "
+                                             "out; NOT MEASURED)")
+            say(f"  after {count:5d} re-runs ({time.perf_counter() - start:5.1f} s): server + "
+                f"workers RSS {readings[mark]:.0f} MiB{late}")
     finally:
         stop.set()
         for t in threads:
@@ -394,15 +403,15 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
     server = ServerProcess()
     sessions: list[LoadSession] = []
     try:
-        out["load_rss_mib_idle"] = server.rss_mib()
+        out["load_rss_mib_idle"] = server.total_rss_mib()
         t0 = time.perf_counter()
         for i in range(SESSIONS):
             sessions.append(LoadSession(i, server.url, values[i], owners))
         for s in sessions:
             s.ready()
         out["load_connect_s"] = time.perf_counter() - t0
-        out["load_rss_mib_connected"] = server.rss_mib()
-        say(f"{SESSIONS} sessions connected in {out['load_connect_s']:.1f} s; server RSS "
+        out["load_rss_mib_connected"] = server.total_rss_mib()
+        say(f"{SESSIONS} sessions connected in {out['load_connect_s']:.1f} s; server + workers RSS "
             f"{out['load_rss_mib_idle']:.0f} MiB idle, "
             f"{out['load_rss_mib_connected']:.0f} MiB with {SESSIONS} sessions")
 
@@ -452,11 +461,13 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
         say(f"crosstalk: {out['load_crosstalk']:.0f} results carried another session's "
             f"weights (must be 0); missed (no result in 30 s): {out['load_missed']:.0f}; "
             f"{sum(s.unattributed for s in sessions)} first results (default weights)")
-        say(f"memory: RSS {readings[first]:.0f} MiB after {first} re-runs, "
+        say(f"memory (server + workers): RSS {readings[first]:.0f} MiB after {first} re-runs, "
             f"{readings[target]:.0f} MiB after {target}: growth ratio "
-            f"{out['memory_growth_ratio']:.3f}")
-        say(f"  child processes of the server (engine workers, forkserver): RSS "
-            f"{out['load_rss_mib_children']:.0f} MiB in total after the closed loop")
+            f"{out['memory_growth_ratio']:.3f} (promise ≤ 1.10: "
+            + ("not measured" if not math.isfinite(out["memory_growth_ratio"]) else
+               "kept" if out["memory_growth_ratio"] <= 1.10 else "MISSED") + ")")
+        say(f"  of which the server's child processes (engine workers, forkserver): RSS "
+            f"{out['load_rss_mib_children']:.0f} MiB after the closed loop")
     finally:
         for s in sessions:
             with contextlib.suppress(Exception):
@@ -464,8 +475,8 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
         if sessions and server.proc.poll() is None:
             time.sleep(1.0)
             with contextlib.suppress(Exception):
-                out["load_rss_mib_after_disconnect"] = server.rss_mib()
-                say(f"server RSS {out['load_rss_mib_after_disconnect']:.0f} MiB after all "
-                    "clients disconnected")
+                out["load_rss_mib_after_disconnect"] = server.total_rss_mib()
+                say(f"server + workers RSS {out['load_rss_mib_after_disconnect']:.0f} MiB "
+                    "after all clients disconnected")
         server.stop()
     return out

@@ -9,7 +9,10 @@ from pathlib import Path
 
 
 def add_plan_parser(sub) -> None:
-    p = sub.add_parser("plan", help="MPC-Graph planning and A-MPC flight on an obstacle map")
+    p = sub.add_parser("plan", help="MPC-Graph planning and A-MPC flight on an obstacle map",
+                       epilog="exit status: 0 the flight reached the goal (a Monte Carlo batch: "
+                       "it ran); 2 bad input; 3 the flight did not reach the goal (the result "
+                       "still prints, with its status and reason)")
     p.add_argument("map", help="a shipped map name (thesis, narrow_passage, cluttered) or a JSON file")
     p.add_argument("--seed", type=int, default=0, help="graph seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
@@ -17,7 +20,8 @@ def add_plan_parser(sub) -> None:
     p.add_argument("--monte-carlo", type=int, metavar="N", dest="monte_carlo",
                    help="N noisy runs per initial body angle; prints the summary table")
     p.add_argument("--theta1", type=float, action="append", metavar="DEG",
-                   help="initial body angle(s) in degrees (repeatable)")
+                   help="initial body angle in degrees; repeatable with --monte-carlo only "
+                   "(one batch per angle), a single flight takes one")
     p.add_argument("--model", default="birotor_appendage", help="birotor_appendage | birotor")
     p.add_argument("--preset", default="thesis", help="thesis | consistent")
     p.add_argument("--processes", type=int, default=1, help="Monte Carlo worker processes")
@@ -27,8 +31,14 @@ def add_plan_parser(sub) -> None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    from models import ConfigError
+
     from . import planning
 
+    if args.monte_carlo is None and args.theta1 and len(args.theta1) > 1:
+        raise ConfigError("--theta1", "a single flight takes one initial angle (got "
+                          f"{', '.join(f'{a:g}' for a in args.theta1)}); repeat --theta1 "
+                          "only with --monte-carlo N")
     if args.monte_carlo is not None:
         angles = args.theta1 or list(planning.MONTE_CARLO_ANGLES)
         summary = planning.monte_carlo(

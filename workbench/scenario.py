@@ -48,8 +48,11 @@ from pathlib import Path
 from typing import Any
 
 import models
+import static
 from models import ConfigError
 
+SCENARIO_DIR = static.folder("scenarios")
+"""Folder of the shipped scenarios (``static/scenarios/*.toml``), through the package."""
 CONTROLLERS = ("lqr", "clqr", "mpc", "ampc", "ampc_ltv")
 PLANTS = ("nonlinear", "linear")
 MAX_DURATION = 3600.0
@@ -223,6 +226,44 @@ class Scenario:
             lines.append(f"\n[{key}]")
             lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
         return "\n".join(lines) + "\n"
+
+
+def shipped_scenarios() -> tuple[str, ...]:
+    """Names of the shipped scenario files (``static/scenarios/<name>.toml``).
+
+    Raises
+    ------
+    ConfigError
+        ``scenario`` when there are none: the installation lacks its data.
+    """
+    names = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+    if not names:
+        raise ConfigError("scenario", f"no shipped scenarios in {SCENARIO_DIR}: this "
+                          "installation lacks its data (static/scenarios); reinstall "
+                          "appendage-workbench")
+    return names
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file: an existing path, or a shipped scenario by name (``quadrotor_lqr``).
+
+    Raises
+    ------
+    ConfigError
+        ``scenario`` when it is neither, listing the shipped names.
+    """
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    name = str(name_or_path)
+    shipped = shipped_scenarios()
+    stem = name[:-5] if name.endswith(".toml") else name
+    if "/" not in name and stem in shipped:
+        return SCENARIO_DIR / f"{stem}.toml"
+    hint = difflib.get_close_matches(stem, shipped, n=1)
+    extra = f"; did you mean {hint[0]!r}?" if hint else ""
+    raise ConfigError("scenario", f"no such file or shipped scenario: {name}; shipped: "
+                      f"{', '.join(shipped)}{extra}")
 
 
 def _toml_value(value: Any) -> str:

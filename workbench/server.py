@@ -7,7 +7,6 @@ viser moves to the next free one and this says which.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import ipaddress
 import os
 import sys
@@ -21,6 +20,32 @@ DEFAULT_PORT = 8080
 DEFAULT_ENGINE_PROCESSES = 2
 ENGINE_PROCESSES_ENV = "WORKBENCH_ENGINE_PROCESSES"
 """Overrides ``serve``'s default for ``--engine-processes`` (e.g. 0 to compare benches)."""
+MAX_ENGINE_PROCESSES = 64
+
+
+def engine_processes(flag: int | None) -> int:
+    """``--engine-processes`` if given, else ``$WORKBENCH_ENGINE_PROCESSES`` if set (and not
+    empty), else :data:`DEFAULT_ENGINE_PROCESSES`.
+
+    Raises
+    ------
+    ConfigError
+        Naming the variable when it is used and is not a whole number in [0, 64].
+    """
+    if flag is not None:
+        return flag
+    raw = os.environ.get(ENGINE_PROCESSES_ENV, "").strip()
+    if not raw:
+        return DEFAULT_ENGINE_PROCESSES
+    try:
+        n = int(raw)
+    except ValueError:
+        n = -1
+    if not 0 <= n <= MAX_ENGINE_PROCESSES:
+        raise ConfigError(f"${ENGINE_PROCESSES_ENV}", f"must be a whole number in [0, "
+                          f"{MAX_ENGINE_PROCESSES}] (worker processes; 0: in the server), "
+                          f"got {raw[:40]!r}")
+    return n
 
 
 def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool = False,
@@ -43,9 +68,9 @@ def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool =
     if not isinstance(host, str) or not host:
         raise ConfigError("--host", "must be a host name or address, e.g. 127.0.0.1")
     if isinstance(engine_processes, bool) or not isinstance(engine_processes, int) or \
-            not 0 <= engine_processes <= 64:
-        raise ConfigError("--engine-processes", "must be a whole number in [0, 64], got "
-                          f"{engine_processes!r}")
+            not 0 <= engine_processes <= MAX_ENGINE_PROCESSES:
+        raise ConfigError("--engine-processes", f"must be a whole number in [0, "
+                          f"{MAX_ENGINE_PROCESSES}], got {engine_processes!r}")
     import viser
 
     from .gui import WorkbenchApp
@@ -79,7 +104,7 @@ def exposure_warning(host: str, port: int) -> str:
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     server, app = start(host=args.host, port=args.port,
-                        engine_processes=args.engine_processes)
+                        engine_processes=engine_processes(args.engine_processes))
     port = server.get_port()
     if args.port not in (0, port):
         print(f"port {args.port} is busy; using port {port} instead", file=sys.stderr)
@@ -108,11 +133,9 @@ def add_serve_parser(subparsers: Any) -> None:
                    help="interface to bind (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT,
                    help="port (default 8080; a busy port moves to the next free one)")
-    default = DEFAULT_ENGINE_PROCESSES
-    with contextlib.suppress(ValueError):
-        default = int(os.environ.get(ENGINE_PROCESSES_ENV, default))
-    p.add_argument("--engine-processes", type=int, default=default, metavar="N",
-                   help="worker processes for the engine runs of the sessions (default "
-                   f"{DEFAULT_ENGINE_PROCESSES}, or ${ENGINE_PROCESSES_ENV}; 0: in the "
-                   "server process)")
+    p.add_argument("--engine-processes", type=int, default=None, metavar="N",
+                   help="worker processes for the engine runs of the sessions, 0 to 64 (0: "
+                   f"in the server process). Default: ${ENGINE_PROCESSES_ENV} if set, which "
+                   f"must then be a whole number in [0, 64] (anything else is an error), "
+                   f"else {DEFAULT_ENGINE_PROCESSES}")
     p.set_defaults(func=_cmd_serve)

@@ -18,6 +18,7 @@ import plotly.graph_objects as go
 import plotly.io as pio
 
 import models
+from models import ConfigError
 
 from ..experiments import fmt
 from ..plots import response_figure
@@ -273,11 +274,12 @@ class Panels:
 
     def _build_planner(self, gui: Any) -> None:
         p = self.s.settings.planner
-        try:
-            import planner
+        import planner
 
-            maps = list(planner.list_maps()) or ["thesis"]
-        except ImportError:
+        try:
+            maps = list(planner.list_maps())
+        except ConfigError as exc:  # no maps installed: the planner says so when used
+            self.set_status(f"{exc.field}: {exc.message}", level="error")
             maps = ["thesis"]
         with gui.add_folder("Planner", order=90, expand_by_default=False):
             self.map = gui.add_dropdown("map", maps, initial_value=p["map"] if p["map"] in maps

@@ -143,12 +143,9 @@ def read_upload(name: Any, content: Any) -> tuple[str, str]:
 
 def check_map_name(name: Any) -> str:
     """``name`` if it is a shipped map (planner.list_maps); a browser never names a path."""
-    try:
-        import planner
-    except ImportError:
-        maps: tuple[str, ...] = ("thesis",)
-    else:
-        maps = tuple(planner.list_maps())
+    import planner
+
+    maps = tuple(planner.list_maps())
     if not isinstance(name, str) or name not in maps:
         hint = difflib.get_close_matches(str(name)[:100], maps, n=1)
         extra = f"; did you mean {hint[0]!r}?" if hint else ""
