@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Set up a virtual environment with the project, then start the browser workbench.
+# Set up a virtual environment with the project (once: pip runs again only when
+# pyproject.toml changes), then start the browser workbench.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python3 -m venv .venv
-.venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e .
+. scripts/venv.sh
+ensure_venv .
 exec .venv/bin/workbench serve "$@"

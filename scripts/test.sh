@@ -12,9 +12,8 @@ if ! command -v chromium >/dev/null 2>&1; then
     echo "note: chromium not found; install Debian's 'chromium' for the browser test" >&2
   fi
 fi
-python3 -m venv .venv
-.venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[test]"
+. scripts/venv.sh
+ensure_venv ".[test]"
 export MPLBACKEND=Agg
 # pytest exits 5 when it collects nothing; under set -e that fails the run, as it should.
 .venv/bin/python -m pytest -q -p no:cacheprovider "$@"

@@ -1,0 +1,139 @@
+"""What a new user does with the project itself: install it from a wheel and use it from
+another folder; start it twice with ``./scripts/start.sh``. Each test builds a fresh
+virtual environment (pip's cache makes the dependencies quick: about 30 s each)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SETUPTOOLS_WARNING = re.compile(r"SetuptoolsDeprecationWarning|BuildBackendWarning|"
+                                r"SetuptoolsWarning|_Warning|InformationOnly|deprecated")
+"""What a build backend complains with (pip's own notes about this machine's index
+configuration are not the project's)."""
+URL = re.compile(r"appendage workbench: (http://127\.0\.0\.1:\d+)")
+
+
+def _copy_checkout(dest: Path) -> Path:
+    """The project as a fresh clone has it (no venv, no build leftovers)."""
+    shutil.copytree(ROOT, dest, ignore=shutil.ignore_patterns(
+        ".venv", ".git", "build", "*.egg-info", "__pycache__", ".pytest_cache", "reports",
+        "out", "test-output"))
+    return dest
+
+
+def _pip_env() -> dict[str, str]:
+    """This machine's environment for pip (its index settings), without our PYTHONPATH."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+
+
+def _user_env(venv: Path) -> dict[str, str]:
+    """A user's shell with ``venv`` activated: nothing of this checkout on any path."""
+    return {"PATH": f"{venv / 'bin'}:/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp"),
+            "MPLBACKEND": "Agg", "LANG": "C.UTF-8"}
+
+
+def _serve(cmd: list[str], *, cwd: Path, env: dict[str, str], timeout: float = 120.0
+           ) -> tuple[str, str]:
+    """Start a server command, wait for its URL, GET it; (URL, everything it printed)."""
+    proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, errors="replace")
+    out = []
+    try:
+        deadline = time.monotonic() + timeout
+        url = None
+        while url is None and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line and proc.poll() is not None:
+                break
+            out.append(line)
+            m = URL.search(line)
+            url = m.group(1) if m else None
+        assert url, "no URL:\n" + "".join(out)
+        with urllib.request.urlopen(url, timeout=30) as response:
+            assert response.status == 200
+            assert b"<html" in response.read(4096).lower()
+        return url, "".join(out)
+    finally:
+        proc.send_signal(2)  # Ctrl-C: the server stops its sessions and workers
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(10)
+
+
+def test_a_wheel_installed_outside_the_checkout_works(tmp_path):
+    src = _copy_checkout(tmp_path / "src")
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w",
+                            str(tmp_path / "dist"), str(src)], capture_output=True, text=True,
+                           env=_pip_env(), timeout=300)
+    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    warnings = [line for line in (build.stdout + build.stderr).splitlines()
+                if SETUPTOOLS_WARNING.search(line)]
+    assert not warnings, "\n".join(warnings)
+    (wheel,) = (tmp_path / "dist").glob("appendage_workbench-*.whl")
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
+    install = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q",
+                              str(wheel)], capture_output=True, text=True, env=_pip_env(),
+                             timeout=600)
+    assert install.returncode == 0, install.stderr[-3000:]
+    shutil.rmtree(src)  # nothing may come from a source tree any more
+
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = _user_env(venv)
+
+    def workbench(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(["workbench", *args], cwd=elsewhere, env=env,
+                              capture_output=True, text=True, timeout=300)
+
+    where = subprocess.run(["python", "-c", "import static, workbench; "
+                            "print(workbench.__file__); print(static.folder('maps'))"],
+                           cwd=elsewhere, env=env, capture_output=True, text=True, timeout=60)
+    assert where.returncode == 0, where.stderr
+    assert all(line.startswith(str(venv)) for line in where.stdout.split()), where.stdout
+
+    listed = workbench("reproduce", "--list")
+    assert listed.returncode == 0, listed.stderr
+    ids = [line.split()[0] for line in listed.stdout.splitlines()]
+    assert len(ids) == len(list((ROOT / "static" / "experiments").glob("*.toml")))
+    assert "table_6_3" in ids and "planner" in " ".join(ids)
+
+    plan = workbench("plan", "thesis", "--json")
+    assert plan.returncode == 0, plan.stderr
+    assert json.loads(plan.stdout)["status"] == "reached"
+
+    scenarios = workbench("run", "--list")
+    assert scenarios.returncode == 0 and "quadrotor_appendage_lqr" in scenarios.stdout.split()
+    run = workbench("run", "quadrotor_appendage_lqr", "--json")
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["status"] == "ok"
+
+    _serve(["workbench", "serve", "--port", "0"], cwd=elsewhere, env=env)
+
+
+def test_a_second_start_goes_straight_to_the_url(tmp_path):
+    clone = _copy_checkout(tmp_path / "clone")
+    env = {**_pip_env(), "MPLBACKEND": "Agg"}
+    start = [str(clone / "scripts" / "start.sh"), "--port", "0"]
+    _, first = _serve(start, cwd=tmp_path, env=env, timeout=600)
+    assert "setting up .venv" in first, first
+    warnings = [line for line in first.splitlines() if SETUPTOOLS_WARNING.search(line)]
+    assert not warnings, "\n".join(warnings)
+    _, second = _serve(start, cwd=tmp_path, env=env)
+    assert "setting up .venv" not in second and "pip" not in second, second
+    # A changed pyproject.toml is installed again.
+    (clone / "pyproject.toml").write_text((clone / "pyproject.toml").read_text() + "\n")
+    _, third = _serve(start, cwd=tmp_path, env=env, timeout=600)
+    assert "setting up .venv" in third, third
