@@ -96,6 +96,32 @@ def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
     assert exported["result"]["status"] == "ok"  # export holds the good run
 
 
+def test_a_failed_run_after_a_model_switch_shows_the_new_vehicle_alone(server):
+    from workbench.gui.panels import TITLES
+
+    s = make_session(server, "birotor")
+    try:
+        s.panels.initial["theta1"].value = 40.0  # flies on the conventional bi-rotor
+        assert s.wait_idle(30) and s.result.status == "ok", s.message
+        good = s.result
+        s.panels.model.value = TITLES["birotor_appendage"]  # θ1(0) = 40° goes along: diverges
+        assert s.wait_idle(30)
+        assert s.result is good and s.failed.model.name == "birotor_appendage"
+        assert s.failed.status == "diverged"
+        assert "diverged" in s.message and "kept" in s.message
+        assert f"shown for {TITLES['birotor_appendage']} alone" in s.message
+        fig = s.panels.plot.figure
+        assert {t["name"] for t in fig.data} == {"diverged (not kept)"}  # one vehicle only
+        titles = [a["text"] for a in fig.spec["layout"]["annotations"]]
+        assert "theta2 (deg)" in titles and "tau (N·m)" in titles
+        assert "birotor (w/o appendage)" not in s.panels.metrics.content
+        assert [track.model_name for track, _, _ in s.tracks()] == ["birotor_appendage"]
+        assert [m for m, _, _ in s.view._layout] == ["birotor_appendage"]  # the 3-D view
+        assert json.loads(s.export_json())["result"]["model"] == "birotor"  # still kept
+    finally:
+        s.close()
+
+
 def test_two_sessions_do_not_see_each_other(server):
     a, b = make_session(server), make_session(server)
     try:

@@ -490,7 +490,11 @@ class Session:
                                       f"({main.wall_time * 1e3:.0f} ms)")
             else:
                 self.failed = main
-                kept = "; the last good result is kept" if self.result else ""
+                if self._failed_elsewhere():
+                    kept = (f"; shown for {main.model.title} alone (the last good result, of "
+                            f"{self.result.model.title}, is kept for export)")
+                else:
+                    kept = "; the last good result is kept" if self.result else ""
                 self.show_message(f"{main.status}: {main.reason}{kept}", level="error")
             self.runs_done += 1
             self.panels.show_results()
@@ -502,8 +506,17 @@ class Session:
         if self._on_saved is not None and main.status == "ok":
             self._on_saved(self)
 
+    def _failed_elsewhere(self) -> bool:
+        """A failed newer run of another vehicle than the last good result (the model was
+        switched): it is shown alone, never in one grid or scene with the other vehicle."""
+        return (self.failed is not None and self.result is not None
+                and self.failed.model.name != self.result.model.name)
+
     def results(self) -> tuple[list[engine.Result], list[str]]:
-        """What the plots show: the last good run, its comparison, a failed newer run."""
+        """What the plots show: the last good run, its comparison, a failed newer run; a
+        failed run of another vehicle alone, in that vehicle's layout."""
+        if self._failed_elsewhere():
+            return [self.failed], [f"{self.failed.status} (not kept)"]
         out, labels = [], []
         if self.result is not None:
             out.append(self.result)
@@ -519,6 +532,8 @@ class Session:
     def tracks(self) -> list[tuple[Any, str, bool]]:
         from .scene import track_from_result
 
+        if self._failed_elsewhere():  # the new vehicle, as far as it flew
+            return [(track_from_result(self.failed), _vehicle_label(self.failed), False)]
         out = []
         for r, partner in ((self.result or self.failed, False), (self.partner, True)):
             if r is not None:

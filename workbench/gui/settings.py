@@ -240,6 +240,15 @@ def default_weights(model_name: str, controller: str) -> tuple[list[float], list
     return list(q), list(r)
 
 
+def gui_weights(model_name: str, controller: str) -> tuple[list[float], list[float]] | None:
+    """The browser's own (Q, R) where it departs from the engine's defaults (LQR family,
+    :data:`workbench.defaults.GUI_LQR_WEIGHTS`: why there), else None."""
+    if controller in MPC_CONTROLLERS or model_name not in defaults.GUI_LQR_WEIGHTS:
+        return None
+    q, r = defaults.GUI_LQR_WEIGHTS[model_name]
+    return list(q), list(r)
+
+
 def default_horizons(model_name: str) -> tuple[int, int]:
     """(Np, Nc) of the thesis' MPC tuning, or (30, 5) while MPC is not installed."""
     try:
@@ -265,9 +274,16 @@ def from_log(position: float, *, zero_at_min: bool) -> float:
 
 
 def default_scenario(model_name: str = "birotor_appendage") -> dict[str, Any]:
-    """A new browser's scenario: Table 6.1's test case — tilted 5°, unit step in x."""
-    return {"model": model_name, "preset": "thesis", "controller": "lqr", "duration": 10.0,
-            "initial": {BODY_ANGLE[model_name]: 5.0}, "reference": {"x": 1.0}}
+    """A new browser's scenario: Table 6.1's test case — tilted 5°, unit step in x, LQR
+    with the thesis' weights (Q2: :func:`gui_weights`, written out so that the file runs
+    as the browser shows it)."""
+    out: dict[str, Any] = {"model": model_name, "preset": "thesis", "controller": "lqr",
+                           "duration": 10.0, "initial": {BODY_ANGLE[model_name]: 5.0},
+                           "reference": {"x": 1.0}}
+    own = gui_weights(model_name, "lqr")
+    if own is not None:
+        out["weights"] = {"Q": own[0], "R": own[1]}
+    return out
 
 
 def _model_keys(model_name: str) -> set[str]:
@@ -434,10 +450,18 @@ class Settings:
             if value not in MPC_CONTROLLERS:
                 self.scenario.get("limits", {}).pop("tau_rate_max", None)
             family = (self.controller in MPC_CONTROLLERS, value in MPC_CONTROLLERS)
-            if family[0] != family[1] and "Q" in self.scenario.get("weights", {}):
-                self.reset_weights()  # LQR weights and MPC (scaled output) weights differ
-                warning = (f"weights reset to the {'MPC' if family[1] else 'LQR'} defaults: "
-                           "the two controller families weigh differently scaled variables")
+            if family[0] != family[1]:
+                # LQR weights and MPC (scaled output) weights differ: the new family's
+                # defaults; a warning only if the user had set weights of their own.
+                w = self.scenario.get("weights", {})
+                own = gui_weights(self.model, self.controller)
+                custom = "Q" in w and (own is None or [w.get("Q"), w.get("R")] != list(own))
+                self.scenario[key] = value
+                self.reset_weights()
+                if custom:
+                    warning = (f"weights reset to the {'MPC' if family[1] else 'LQR'} "
+                               "defaults: the two controller families weigh differently "
+                               "scaled variables")
         self.scenario[key] = value
         return warning
 
@@ -458,9 +482,14 @@ class Settings:
         return pos, warning
 
     def reset_weights(self) -> None:
-        w = self.scenario.get("weights", {})
+        """The defaults of this vehicle and controller family: the engine's, or written out
+        where the browser departs from them (:func:`gui_weights`)."""
+        w = self.scenario.setdefault("weights", {})
         for key in ("Q", "R", "bryson"):
             w.pop(key, None)
+        own = gui_weights(self.model, self.controller)
+        if own is not None:
+            w["Q"], w["R"] = own
         if not w:
             self.scenario.pop("weights", None)
 
