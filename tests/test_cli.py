@@ -11,9 +11,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "static" / "scenarios"
 
 
-def workbench(*args, cwd=ROOT, env=None):
+def workbench(*args, cwd=ROOT, env=None, timeout=300):
     return subprocess.run([sys.executable, "-m", "workbench", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300,
+                          capture_output=True, text=True, timeout=timeout,
                           env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin",
                                "PYTHONPATH": str(ROOT), **(env or {})})
 
@@ -181,7 +181,8 @@ def test_exit_statuses_are_documented():
 
 @pytest.mark.parametrize("value", ["abc", "-1", "65", "2.5"])
 def test_a_bad_engine_processes_variable_is_an_error(value):
-    p = workbench("serve", "--port", "0", env={"WORKBENCH_ENGINE_PROCESSES": value})
+    # Refused before the server starts (a server that starts would outlive the timeout).
+    p = workbench("serve", "--port", "0", env={"WORKBENCH_ENGINE_PROCESSES": value}, timeout=60)
     assert p.returncode == 2, (p.stdout, p.stderr)
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
