@@ -189,3 +189,20 @@ def test_a_bad_engine_processes_variable_is_an_error(value):
         "error: $WORKBENCH_ENGINE_PROCESSES: must be a whole number in [0, 64]"), p.stderr
     assert "WORKBENCH_ENGINE_PROCESSES if set" in " ".join(
         workbench("serve", "--help").stdout.split())
+
+
+def test_missing_data_is_an_error_not_an_empty_list(tmp_path, monkeypatch, capsys):
+    """An installation without its data says so; it never prints an empty list."""
+    import planner.maps
+    from workbench import experiments, scenario
+    from workbench.cli import main
+
+    monkeypatch.setattr(experiments, "EXPERIMENT_DIR", tmp_path)
+    monkeypatch.setattr(planner.maps, "MAPS_DIR", tmp_path)
+    monkeypatch.setattr(scenario, "SCENARIO_DIR", tmp_path)
+    for args, field in ((["reproduce", "--list"], "experiments"), (["plan", "thesis"], "map"),
+                        (["run", "--list"], "scenario"), (["run", "quadrotor_lqr"], "scenario")):
+        assert main(args) == 2, args
+        out, err = capsys.readouterr()
+        assert out == "" and err.startswith(f"error: {field}: no "), (args, err)
+        assert "lacks its data" in err and str(tmp_path) in err

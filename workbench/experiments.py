@@ -50,7 +50,7 @@ class Experiment:
         return list(self.data.get("presets", ["thesis"]))
 
 
-def list_experiments(directory: Path = EXPERIMENT_DIR) -> list[Experiment]:
+def list_experiments(directory: Path | None = None) -> list[Experiment]:
     """All experiments, in file-name order (the thesis' order).
 
     Raises
@@ -59,6 +59,7 @@ def list_experiments(directory: Path = EXPERIMENT_DIR) -> list[Experiment]:
         ``experiments`` when there are none (the installation lacks its data), or the field
         of a malformed file.
     """
+    directory = EXPERIMENT_DIR if directory is None else directory
     out = []
     paths = sorted(directory.glob("*.toml"))
     if not paths:
