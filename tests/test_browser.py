@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from workbench.gui.settings import Settings
+
 CHROMIUM = os.environ.get("WORKBENCH_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
         "--disable-background-networking", "--disable-component-update", "--disable-sync",
@@ -122,7 +124,9 @@ def test_slider_change_in_the_browser_brings_a_new_result():
                 page.screenshot(path=str(shot))
 
                 assert second.runs_done == second_runs
-                assert second.settings.scenario.get("weights") is None
+                # the other session keeps its own (default) weights
+                assert (second.settings.scenario.get("weights")
+                        == Settings().scenario.get("weights"))
                 assert _number_box(other, "Q·x").input_value() == "0"
                 assert _number_box(page, "Q·x").input_value() == "-0.5"
             finally:

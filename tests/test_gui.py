@@ -12,6 +12,7 @@ import json
 import math
 import threading
 import time
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -19,11 +20,11 @@ import pytest
 
 viser = pytest.importorskip("viser")
 
-from workbench import cli  # noqa: E402
+from workbench import cli, engine  # noqa: E402
 from workbench.gui import scene as gs  # noqa: E402
 from workbench.gui.app import WorkbenchApp  # noqa: E402
 from workbench.gui.session import Worker  # noqa: E402
-from workbench.gui.settings import transfer  # noqa: E402
+from workbench.gui.settings import LOG_MIN, Settings, transfer  # noqa: E402
 
 import models  # noqa: E402
 
@@ -52,7 +53,7 @@ def test_weight_slider_reruns_engine_with_new_weight(session):
     assert r is not first and session.runs_done == runs + 1, session.message
     assert r.Q[0, 0] == pytest.approx(10 ** -0.5, rel=1e-3)
     assert session.settings.scenario["weights"]["Q"][0] == pytest.approx(0.3162)
-    assert session.panels.weights_note.content.startswith("Q = diag(0.3162, 1, 1, 0,")
+    assert session.panels.weights_note.content.startswith("Q = diag(0.3162, 1, 1, 0.1,")
     # the same engine the CLI runs, with the new weights
     assert session.panels.plot.updates == plots + 1
     assert not np.allclose(np.array(session.panels.plot.figure.data[0]["y"]), y_before)
@@ -84,8 +85,15 @@ def test_not_a_number_is_refused_and_settings_kept(session):
 
 
 def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
+    # The thesis' first-approach weights (θ2, θ̇2 unweighted, τ at 0.01) fly from 5°...
+    for handle, value in ((session.panels.q["theta2"], LOG_MIN),
+                          (session.panels.q["theta2_dot"], LOG_MIN),
+                          (session.panels.r["tau"], -2.0)):
+        handle.value = value
+        assert session.wait_idle(30)
     good = session.result
-    session.panels.initial["theta1"].value = 40.0  # tips the appendage over (unweighted θ2)
+    assert good.status == "ok" and good.Q[3, 3] == 0.0
+    session.panels.initial["theta1"].value = 40.0  # ... and tip the appendage over from 40°
     assert session.wait_idle(30)
     assert session.result is good
     assert session.failed is not None and session.failed.status == "diverged"
@@ -94,6 +102,43 @@ def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
     assert any("not kept" in name for name in labels)
     exported = json.loads(session.export_json())
     assert exported["result"]["status"] == "ok"  # export holds the good run
+
+
+def test_a_failed_run_after_a_model_switch_shows_the_new_vehicle_alone(server, monkeypatch):
+    from workbench.gui.panels import TITLES
+
+    # The browser's defaults fly both vehicles from 40°; the failure is staged: the appendage
+    # vehicle's runs use the thesis' first-approach weights (θ2 unweighted, τ at 0.01), which
+    # tip it over from there. What is tested is what the browser shows afterwards.
+    real_run = engine.run
+
+    def run(scn, **kw):
+        if scn.model == "birotor_appendage":
+            scn = replace(scn, weights={"Q": [1, 1, 1, 0, 1, 1, 1, 0], "R": [1, 1, 0.01]})
+        return real_run(scn, **kw)
+
+    monkeypatch.setattr(engine, "run", run)
+    s = make_session(server, "birotor")
+    try:
+        s.panels.initial["theta1"].value = 40.0  # flies on the conventional bi-rotor
+        assert s.wait_idle(30) and s.result.status == "ok", s.message
+        good = s.result
+        s.panels.model.value = TITLES["birotor_appendage"]  # θ1(0) = 40° goes along: diverges
+        assert s.wait_idle(30)
+        assert s.result is good and s.failed.model.name == "birotor_appendage"
+        assert s.failed.status == "diverged"
+        assert "diverged" in s.message and "kept" in s.message
+        assert f"shown for {TITLES['birotor_appendage']} alone" in s.message
+        fig = s.panels.plot.figure
+        assert {t["name"] for t in fig.data} == {"diverged (not kept)"}  # one vehicle only
+        titles = [a["text"] for a in fig.spec["layout"]["annotations"]]
+        assert "theta2 (deg)" in titles and "tau (N·m)" in titles
+        assert "birotor (w/o appendage)" not in s.panels.metrics.content
+        assert [track.model_name for track, _, _ in s.tracks()] == ["birotor_appendage"]
+        assert [m for m, _, _ in s.view._layout] == ["birotor_appendage"]  # the 3-D view
+        assert json.loads(s.export_json())["result"]["model"] == "birotor"  # still kept
+    finally:
+        s.close()
 
 
 def test_two_sessions_do_not_see_each_other(server):
@@ -368,7 +413,8 @@ def test_reconnect_resumes_settings_and_result(server):
         app._connect(other)
         s3 = app.session_of(9003)
         assert s3.wait_idle(30)
-        assert s3.settings.scenario.get("weights") is None and s3.token != s2.token
+        fresh = Settings().scenario.get("weights")
+        assert s3.settings.scenario.get("weights") == fresh and s3.token != s2.token
     finally:
         app.stop()
 

@@ -19,7 +19,7 @@ from controllers import LQR, SimResult, diagonal, lqr_gain, scaled, simulate, sp
 from controllers.mpc import MODES, THESIS_MPC
 from controllers.weights import bryson
 from models import ConfigError, Model
-from models.plant import Plant
+from models.plant import MAX_STEPS, Plant
 
 from . import defaults
 from .metrics import quadratic_cost, step_metrics, thrust_effort
@@ -222,7 +222,7 @@ def setup(scn: Scenario) -> Setup:
     x0 = _vector_by_name(model, scn.initial, x_e)
     x_ref = _vector_by_name(model, scn.reference, x_e)
     lo, hi = input_bounds(model, scn)
-    plant = Plant(model, scn.plant, lo, hi)
+    plant = Plant(model, scn.plant, lo, hi, max_steps=scn.lqr.get("max_steps", MAX_STEPS))
     gain = None
     if scn.controller in MPC_CONTROLLERS:
         from .mpc_setup import build_mpc
@@ -296,9 +296,11 @@ def _result(s: Setup, sim: SimResult, wall: float) -> Result:
 THRUST_INPUTS = ("F1", "F2", "U1")
 """The thrust inputs (N) whose total variation measures chattering."""
 
-EXCEEDED = 1e-4
+EXCEEDED = 1e-3
 """Excess (SI: m, rad, N, N·m) above which a result says that a bound was exceeded; below
-it, the solver tolerance of a bound the controller holds."""
+it, the solver tolerance of a bound an MPC holds (OSQP at eps 1e-4 meets an active state
+bound to ≈ 1e-3 rad), or a quadrotor's LQR climbing half a millimetre above the z ≥ 0 bound
+of Table 6.7 (E9)."""
 
 
 def operating_bounds(model: Model, scn: Scenario

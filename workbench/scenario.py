@@ -24,6 +24,9 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
 
     [params]                        # model parameter overrides, e.g. joint_stop = true
 
+    [lqr]                           # design = "continuous" | "discrete" (needs sample_time),
+                                    # max_steps = 5000 (LSODA steps per output sample)
+
     [mpc]                           # Np, Nc (1 … MAX_HORIZON steps), input_rate_weights,
                                     # soft, slack_weight, terminal, weighting, scale,
                                     # max_iter
@@ -46,8 +49,11 @@ from pathlib import Path
 from typing import Any
 
 import models
+import static
 from models import ConfigError
 
+SCENARIO_DIR = static.folder("scenarios")
+"""Folder of the shipped scenarios (``static/scenarios/*.toml``), through the package."""
 CONTROLLERS = ("lqr", "clqr", "mpc", "ampc", "ampc_ltv", "nmpc")
 WEIGHTINGS = ("si", "scaled")
 PLANTS = ("nonlinear", "linear")
@@ -62,12 +68,14 @@ MAX_WEIGHT = 1e12
 """Largest weight entry (Q, R, rate weights): beyond it the Riccati equations lose digits."""
 MAX_ITER = 100_000
 """Largest ``[mpc] max_iter`` (OSQP iterations of a warm-started step)."""
+MAX_LSODA_STEPS = 1_000_000
+"""Largest ``[lqr] max_steps`` (LSODA steps between two output samples; default 5000)."""
 
 _TOP_KEYS = ("name", "description", "model", "preset", "controller", "duration", "plant",
              "sample_time", "output_dt", "weights", "initial", "reference", "limits", "params",
              "mpc", "lqr")
 _WEIGHT_KEYS = ("Q", "R", "scaling", "bryson")
-_LQR_KEYS = ("design",)
+_LQR_KEYS = ("design", "max_steps")
 _MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "weighting",
              "scale",
              "max_iter")
@@ -173,6 +181,11 @@ class Scenario:
             _choice("lqr.design", self.lqr["design"], ("continuous", "discrete"))
             if self.lqr["design"] == "discrete" and self.sample_time is None:
                 raise ConfigError("lqr.design", "a discrete LQR needs sample_time > 0")
+        if "max_steps" in self.lqr:
+            _whole("lqr.max_steps", self.lqr["max_steps"], 1, MAX_LSODA_STEPS)
+            if self.sample_time is not None:
+                raise ConfigError("lqr.max_steps", "bounds LSODA on a continuous law; this "
+                                  f"scenario is sampled (sample_time = {self.sample_time} s)")
         if "scaling" in self.weights:
             _choice("weights.scaling", self.weights["scaling"], ("none", "spans"))
         if "bryson" in self.weights and not isinstance(self.weights["bryson"], bool):
@@ -216,6 +229,44 @@ class Scenario:
             lines.append(f"\n[{key}]")
             lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
         return "\n".join(lines) + "\n"
+
+
+def shipped_scenarios() -> tuple[str, ...]:
+    """Names of the shipped scenario files (``static/scenarios/<name>.toml``).
+
+    Raises
+    ------
+    ConfigError
+        ``scenario`` when there are none: the installation lacks its data.
+    """
+    names = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
+    if not names:
+        raise ConfigError("scenario", f"no shipped scenarios in {SCENARIO_DIR}: this "
+                          "installation lacks its data (static/scenarios); reinstall "
+                          "appendage-workbench")
+    return names
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A scenario file: an existing path, or a shipped scenario by name (``quadrotor_lqr``).
+
+    Raises
+    ------
+    ConfigError
+        ``scenario`` when it is neither, listing the shipped names.
+    """
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    name = str(name_or_path)
+    shipped = shipped_scenarios()
+    stem = name[:-5] if name.endswith(".toml") else name
+    if "/" not in name and stem in shipped:
+        return SCENARIO_DIR / f"{stem}.toml"
+    hint = difflib.get_close_matches(stem, shipped, n=1)
+    extra = f"; did you mean {hint[0]!r}?" if hint else ""
+    raise ConfigError("scenario", f"no such file or shipped scenario: {name}; shipped: "
+                      f"{', '.join(shipped)}{extra}")
 
 
 def _toml_value(value: Any) -> str:
