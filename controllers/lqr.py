@@ -1,7 +1,7 @@
 """Linear-quadratic regulators: continuous (the thesis' gains, E8), discrete, scaled.
 
 The law is regulation about a set point, u = u_e − K (x − x_ref), with u_e the plant's
-hover trim (spec §11.1).
+hover trim (thesis-notes §11.1).
 """
 
 from __future__ import annotations

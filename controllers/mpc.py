@@ -1,4 +1,4 @@
-"""Linear MPC, adaptive MPC (A-MPC) and nonlinear MPC on OSQP (spec §12, §13).
+"""Linear MPC, adaptive MPC (A-MPC) and nonlinear MPC on OSQP (thesis-notes §12, §13).
 
 One sparse QP (:mod:`controllers.qp`) is set up once per controller. Every step then only
 writes numbers into it:
@@ -7,7 +7,7 @@ writes numbers into it:
   the last input) — no refactorization;
 * ``mode="ampc"``: the design model is re-linearized at (x(k), u(k−1)) with its affine
   term, ZOH-discretized and used over the whole horizon (MATLAB adaptive-MPC semantics,
-  spec §13); the new Ad/Bd values are written in place into the constraint matrix's data
+  thesis-notes §13); the new Ad/Bd values are written in place into the constraint matrix's data
   array through a precomputed index map and passed to OSQP with ``update(Ax=...)``;
 * ``mode="ampc_ltv"``: every stage i has its own model, the one-sample RK4 map of the
   nonlinear model linearized at the previous plan's (x̂(k+i), û(k+i)) (not in the thesis);
@@ -17,7 +17,7 @@ writes numbers into it:
 
 Each solve is warm-started from the previous solution shifted one stage. A solve that does
 not end "solved" is handled in this order: if hard state bounds are present and
-``soften_on_infeasible``, solve again with them softened (spec §14.4); else apply the
+``soften_on_infeasible``, solve again with them softened (thesis-notes §14.4); else apply the
 previous plan shifted (at most ``Nc`` times in a row); else a saturated LQR input. All of
 it is counted in :meth:`MPC.stats`.
 
@@ -74,8 +74,9 @@ OSQP_SETTINGS: dict[str, Any] = {
 }
 """OSQP settings (override any with ``solver_settings``).
 
-* tolerances 1e-3 (OSQP's default) on the equilibrated QP: inputs within ≈0.1 N of the
-  exact optimum (≈0.5 % of their range) at a third of the iterations of 1e-4;
+* tolerances 1e-4 on the equilibrated QP (as the independent reference of
+  tests/data/reference_mpc): its closed loops agree with ours within 0.3 N; at 1e-3 the
+  appendage A-MPC's thrusts varied 50 % more from 30° (8.1 against 5.4 N in 10 s);
 * ``scaling`` 0: :class:`controllers.qp.HorizonQP` equilibrates once itself;
 * ``check_termination`` 5: a warm-started solve typically needs 5–15 iterations;
 * ``max_iter`` 4000 (0.1–0.25 s here) is the deterministic bound on a step;
@@ -95,7 +96,7 @@ _INF = math.inf
 
 THESIS_MPC: dict[str, dict[str, Any]] = {
     # Table 6.4 (planar) and Table 6.7 (3-D) [T]; outputs are the full state in model order.
-    # The quadrotors' output weights are not printed: spec §12.3 [R] defaults (φ, θ 10).
+    # The quadrotors' output weights are not printed: thesis-notes §12.3 [R] defaults (φ, θ 10).
     "birotor": {
         "Np": 45, "Nc": 6,
         "u_min": (0.0, 0.0), "u_max": (30.0, 30.0),
@@ -132,7 +133,7 @@ THESIS_MPC: dict[str, dict[str, Any]] = {
         "input_weights": (1.0, 1.0, 1.0, 1.0, 0.01, 0.01),
         "input_rate_weights": (0.1, 0.1, 0.1, 0.1, 0.01, 0.01),
         # Not printed. φ, θ 10 and every other state 1: the text says only that φ and θ were
-        # weighted more, so Q2 extends Q1's weights. Not the spec's 0.1 on the appendage
+        # weighted more, so Q2 extends Q1's weights. Not the suggested 0.1 (thesis-notes R4) on the appendage
         # (mirroring Table 6.4): on SI weights both fly, but with 0.1 the torque-rich
         # appendage (±5 N·m on 0.017 kg·m²) swings 2–3 times as far under A-MPC (13° against
         # 5.5° from φ(0) = θ(0) = 10°) and OSQP needs up to 545 iterations from θ(0) = 50°
@@ -199,7 +200,7 @@ class MPC:
         sample; ±inf or None where unbounded.
     soft : "outputs" | "all" | "none" | iterable of state names
         Which state bounds are soft (slack with exact penalty); the others are hard.
-        "outputs"/"all": every bounded state (the toolbox default, spec §9.3).
+        "outputs"/"all": every bounded state (the toolbox default, thesis-notes §9.3).
         Input bounds are always hard (physical).
     slack_weight : float
         ρ of the soft bounds: cost per unit of excess (m, rad) of a bounded state at a
@@ -212,7 +213,7 @@ class MPC:
     weighting : {"si", "scaled"}
         See :data:`WEIGHTINGS`.
     scale : (D_x (n,), D_u (k,)) or None
-        Scale factors of spec §10 (positive), for ``weighting="scaled"`` only.
+        Scale factors of thesis-notes §10 (positive), for ``weighting="scaled"`` only.
     mode : {"mpc", "ampc", "ampc_ltv", "nmpc"}
     Ts : float
         Sample time, s.
@@ -349,7 +350,7 @@ class MPC:
         P_N = None
         if self.terminal:
             P_N = solve_discrete_are(Ad_h, Bd_h, np.diag(self.Qy), np.diag(self.Ru))
-        try:  # the last-resort fallback: continuous LQR with the MPC's weights (spec §12.1)
+        try:  # the last-resort fallback: continuous LQR with the MPC's weights (thesis-notes §12.1)
             self._K = lqr_gain(A_h, B_h, np.diag(self.Qy), np.diag(self.Ru))
         except ConfigError:
             self._K = None
@@ -625,7 +626,7 @@ class MPC:
         solve it. Returns (result, usable, reason, OSQP iterations, time after the update).
 
         Without a previous plan the solve is cold (tighter settings, the soft bounds solved
-        hard first); a failed solve with hard state bounds is retried softened (spec §14.4).
+        hard first); a failed solve with hard state bounds is retried softened (thesis-notes §14.4).
         """
         qp, solver = self.qp, self._solver
         if model is not None:
@@ -653,7 +654,7 @@ class MPC:
         ok = _usable(res.info.status, res.x)
         reason = res.info.status if np.all(np.isfinite(res.x)) else "non-finite solution"
         if not ok and self.soften_on_infeasible and self._hard_bounds():
-            # Spec §14.4: e.g. a disturbed start outside the hard box. Solve again with the
+            # thesis-notes §14.4: e.g. a disturbed start outside the hard box. Solve again with the
             # hard state bounds softened (same exact penalty) and count it.
             qp.set_slack_caps(np.full(len(self.bounded), np.inf))
             solver.update(u=qp.u)
@@ -697,7 +698,7 @@ class MPC:
         return res, iters + res.info.iter
 
     def _failed(self, x: np.ndarray, reason: str) -> np.ndarray:
-        """Count a failed step; the fallback input (spec §12.1)."""
+        """Count a failed step; the fallback input (thesis-notes §12.1)."""
         self._failures += 1
         self._reasons[reason] = self._reasons.get(reason, 0) + 1
         return self._fallback(x)

@@ -1,6 +1,6 @@
 """Timing of MPC and A-MPC per control step, and the same A-MPC done with cvxpy.
 
-Scenario (spec §15.3/§15.7, thesis tuning of Tables 6.4/6.7 via :func:`thesis_mpc`):
+Scenario (thesis-notes §15.3/§15.7, thesis tuning of Tables 6.4/6.7 via :func:`thesis_mpc`):
 nonlinear plant, initial body pitch 30° (θ1 for the bi-rotors, θ for the quadrotors), unit
 step in x, one control step every Ts = 0.05 s. A step is timed from outside
 ``controller.step`` — re-linearization, discretization, QP update and solve, fallbacks.

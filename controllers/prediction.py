@@ -2,7 +2,7 @@
 nonlinear model with its exact derivatives.
 
 * :func:`zoh_affine` — ZOH of an affine model ẋ = A x + B u + d (the linear MPC and the
-  thesis' A-MPC, spec §8 / §13): exact for the linear model;
+  thesis' A-MPC, thesis-notes §8 / §13): exact for the linear model;
 * :func:`rk4_linearize` — the nonlinear model advanced over one sample by one classical
   RK4 step, x(i+1) = Φ(x(i), u(i)), and the exact Jacobians of Φ (the LTV A-MPC and the
   NMPC: their prediction is the discretized nonlinear model itself, so a converged NMPC plan
@@ -62,7 +62,7 @@ def zoh_affine(A: np.ndarray, B: np.ndarray, d: np.ndarray, Ts: float
     Ts : float
         Sample time, s.
 
-    Same block exponential as :func:`models.zoh` (spec §8 item 3), via :func:`expm_batch`.
+    Same block exponential as :func:`models.zoh` (thesis-notes §8 item 3), via :func:`expm_batch`.
     """
     n, k = B.shape[-2:]
     block = np.zeros(A.shape[:-2] + (n + k + 1, n + k + 1))

@@ -1,4 +1,4 @@
-"""The MPC horizon as one sparse QP, built once and updated in place (spec §12.1).
+"""The MPC horizon as one sparse QP, built once and updated in place (thesis-notes §12.1).
 
 Decision vector, in this order (SI units; the scaled vector OSQP sees is below)::
 

@@ -1,4 +1,4 @@
-"""Weight matrices: checks, diagonal construction, Bryson's rule and scaling (spec §10)."""
+"""Weight matrices: checks, diagonal construction, Bryson's rule and scaling (thesis-notes §10)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 from models import ConfigError, Model
 
 DEFAULT_SPANS = {
-    # Scale factors D of spec §10: the span of each variable's range (MATLAB MPC
-    # convention, spec [R]) — except positions. Their span (60 m for ±30 m) leaves the
+    # Scale factors D of thesis-notes §10: the span of each variable's range (MATLAB MPC
+    # convention, thesis-notes [R]) — except positions. Their span (60 m for ±30 m) leaves the
     # Table 6.4 MPC unable to finish a unit step in 15 s; 1 m is the largest reference
     # change of every thesis MPC experiment (Skogestad's D_r), and settles the step in
     # 3–7 s (measured in the report, experiment mpc_scaling).
@@ -58,7 +58,7 @@ def check_weights(Q: np.ndarray, R: np.ndarray) -> None:
 
 
 def spans(model: Model, overrides: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Scale factors (D_x, D_u) as vectors, in state and input order (spec §10)."""
+    """Scale factors (D_x, D_u) as vectors, in state and input order (thesis-notes §10)."""
     o = overrides or {}
     dx = np.array([o.get(s, DEFAULT_SPANS.get(s, DEFAULT_RATE_SPAN)) for s in model.state_names])
     du = np.array([o.get(s, DEFAULT_SPANS[s]) for s in model.input_names])

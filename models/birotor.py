@@ -1,4 +1,4 @@
-"""P1 — conventional planar bi-rotor in the sagittal x–z plane (spec §4, thesis §2.1).
+"""P1 — conventional planar bi-rotor in the sagittal x–z plane (thesis-notes §4, thesis §2.1).
 
 z is up, theta1 is the body pitch (counter-clockwise positive), rotor 2 sits on the +x side.
 """
@@ -45,7 +45,7 @@ def design_params(params: dict[str, float], preset: str, overrides: dict) -> dic
     """Parameters of the model the controllers are designed on.
 
     The thesis designed its conventional bi-rotor on M + m = 2.25 kg with the inertia scaled
-    by the same factor, 0.06375 kg·m², but simulated the bare 1.5 kg body (spec §19 E1): only
+    by the same factor, 0.06375 kg·m², but simulated the bare 1.5 kg body (thesis-notes §19 E1): only
     that pairing reproduces (4.2), (6.4) and Tables 6.2/6.3.
     """
     d = dict(params)

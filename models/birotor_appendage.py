@@ -1,4 +1,4 @@
-"""P2 — planar bi-rotor with a 1-DOF actively driven appendage (spec §5, thesis §2.2).
+"""P2 — planar bi-rotor with a 1-DOF actively driven appendage (thesis-notes §5, thesis §2.2).
 
 theta2 is the *absolute* rod angle from the +x axis; the rod hangs straight down at
 theta2 = π/2. The joint sits h/2 below the body's centre of gravity.
@@ -19,7 +19,7 @@ EOM_PARAMS = ("M", "m", "I_M", "L", "h", "l", "g", "joint_reaction")
 
 
 def equations():
-    """Symbolic state derivative from the Lagrange equations (spec §5.3).
+    """Symbolic state derivative from the Lagrange equations (thesis-notes §5.3).
 
     The joint torque enters the theta1 equation as ``-joint_reaction * tau``: 0 is the
     thesis' model (no reaction on the body, E2), 1 an actuator between body and appendage.
@@ -59,7 +59,7 @@ def equations():
 def _solve_4x4(mass, rhs):
     """Solve mass·q̈ = rhs symbolically by LU without expanding, so that common
     subexpression elimination keeps the generated code close to a numeric 4×4 solve.
-    The pivots never vanish: det M(q) > 0 for every q (spec §5.3)."""
+    The pivots never vanish: det M(q) > 0 for every q (thesis-notes §5.3)."""
     return list(mass.LUsolve(rhs))
 
 

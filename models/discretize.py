@@ -1,4 +1,4 @@
-"""Zero-order-hold discretization with the affine term kept (spec §8, items 3–4)."""
+"""Zero-order-hold discretization with the affine term kept (thesis-notes §8, items 3–4)."""
 
 from __future__ import annotations
 

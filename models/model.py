@@ -182,7 +182,7 @@ def build(spec: ModelSpec, preset: str = "thesis", **overrides: float) -> Model:
     if "theta2_min" in params and not params["theta2_min"] < params["theta2_max"]:
         raise ConfigError("params.theta2_min", "must be below theta2_max")
     if "m" in overrides and "I_px" in params:
-        # The joint inertias follow the point mass unless given explicitly (spec E5).
+        # The joint inertias follow the point mass unless given explicitly (E5).
         params["I_px"] = overrides.get("I_px", params["m"] * params["l"] ** 2)
         params["I_py"] = overrides.get("I_py", params["m"] * params["l"] ** 2)
     design = spec.design_params(params, preset, overrides)

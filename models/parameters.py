@@ -1,4 +1,4 @@
-"""Physical parameters: thesis Table 4.1 and the values it uses without listing (spec §3).
+"""Physical parameters: thesis Table 4.1 and the values it uses without listing (thesis-notes §3).
 
 All values are SI. Keys are the names the equations of motion use; every model reads its
 parameters from here and any of them can be overridden through :func:`models.get`.
@@ -7,7 +7,7 @@ parameters from here and any of them can be overridden through :func:`models.get
 from __future__ import annotations
 
 G = 9.81
-"""Gravitational acceleration (m/s²), implied by the printed discrete models (spec §3.2)."""
+"""Gravitational acceleration (m/s²), implied by the printed discrete models (thesis-notes §3.2)."""
 
 TS = 0.05
 """Controller sample time (s), thesis §4.1."""
@@ -30,5 +30,5 @@ TABLE_4_1: dict[str, float] = {
 }
 
 PRESETS = ("thesis", "consistent")
-"""``thesis`` reproduces the thesis with its quirks (spec §19 E1, E2, E7); ``consistent`` uses
+"""``thesis`` reproduces the thesis with its quirks (thesis-notes §19 E1, E2, E7); ``consistent`` uses
 one parameter set for design model and plant and applies the joint torque's reaction."""

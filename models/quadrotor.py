@@ -1,4 +1,4 @@
-"""Q1 — conventional quadrotor, "x" configuration, Newton–Euler (spec §6, thesis §3.1).
+"""Q1 — conventional quadrotor, "x" configuration, Newton–Euler (thesis-notes §6, thesis §3.1).
 
 Earth frame NED-like: z points down along gravity, thrust acts along -z_B, so hover needs
 U1 > 0. Euler angles Z-Y-X; body rates p, q, r in the body frame.
@@ -19,7 +19,7 @@ EOM_PARAMS = ("M", "J_xx", "J_yy", "J_zz", "J_r", "K_T", "K_d", "d", "g")
 
 
 def rotor_speed_sum(U1, U2, U3, U4, K_T, K_d, d):
-    """Relative rotor speed U_R = ω1 − ω2 + ω3 − ω4 (3.20) from the inputs (spec §6.3).
+    """Relative rotor speed U_R = ω1 − ω2 + ω3 − ω4 (3.20) from the inputs (thesis-notes §6.3).
 
     The ω² → U map has a ±1 Hadamard pattern, so ω_i² follow in closed form.
     """

@@ -1,8 +1,8 @@
-"""Q2 — quadrotor with a 2-DOF appendage, a spherical point-mass pendulum (spec §7).
+"""Q2 — quadrotor with a 2-DOF appendage, a spherical point-mass pendulum (thesis-notes §7).
 
 phi_a, theta_a are absolute angles about Earth-parallel gimbal axes at the body's centre of
 gravity (E13, E14); the pendulum hangs straight down (+z) at phi_a = theta_a = 0. The
-appendage equations are the corrected ones of spec §7.3–§7.4 (E3, E4); the joint inertias
+appendage equations are the corrected ones of thesis-notes §7.3–§7.4 (E3, E4); the joint inertias
 default to I_px = I_py = m·l² (E5).
 """
 
@@ -37,7 +37,7 @@ def equations():
     Fx, Fy, Fz = thrust_in_earth(phi, theta, psi, U1)
     spa, cpa, sta, cta = sp.sin(pa), sp.cos(pa), sp.sin(ta), sp.cos(ta)
     Mt = M + m
-    # Pendulum accelerations with the rod tension eliminated (spec §7.4); gravity cancels
+    # Pendulum accelerations with the rod tension eliminated (thesis-notes §7.4); gravity cancels
     # because body and pendulum fall together.
     padd = (sta * spa * Fx + cpa * Fy + cta * spa * Fz) / (M * l) - tad**2 * spa * cpa \
         + Mt / M * tax / I_px
@@ -88,9 +88,9 @@ def hover(params: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
 
 VALID_RANGES = _Q1_RANGES + (
     ("phi_a", -math.pi / 2 + 1e-3, math.pi / 2 - 1e-3, "the gimbal singularity at ±90° "
-     "(enable the joint stop or weight the appendage states, spec E15)"),
+     "(enable the joint stop or weight the appendage states, E15)"),
     ("theta_a", -math.pi, math.pi, "the appendage swung over the top "
-     "(enable the joint stop or weight the appendage states, spec E15)"),
+     "(enable the joint stop or weight the appendage states, E15)"),
 )
 
 

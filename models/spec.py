@@ -15,7 +15,7 @@ class ModelSpec:
     Attributes
     ----------
     state_names, input_names
-        The contract orders (spec §4–§7) used by scenarios, results and tests.
+        The contract orders (thesis-notes §4–§7) used by scenarios, results and tests.
     angle_states, rate_states
         States in rad and rad/s; scenario files give them in degrees and degrees per second.
     eom_params

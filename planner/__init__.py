@@ -1,4 +1,4 @@
-"""MPC-Graph motion planner, geometric half (thesis Chapter 5, spec §14.1–§14.3).
+"""MPC-Graph motion planner, geometric half (thesis Chapter 5, thesis-notes §14.1–§14.3).
 
 Obstacle maps as data, Algorithm 1 (rectangular sampling-based neighbourhood graph with
 Bayesian termination) and Dijkstra over the overlap graph with the cost (5.6). The A-MPC

@@ -1,10 +1,10 @@
-"""Algorithm 1 of the thesis — the sampling-based rectangular neighbourhood graph (spec §14.2).
+"""Algorithm 1 of the thesis — the sampling-based rectangular neighbourhood graph (thesis-notes §14.2).
 
 The free space is covered by axis-aligned rectangular *nodes*. Each node is grown around a
 random free sample ``q_rand`` that lies outside the current cover ``B``:
 
 1. ``d_min = q_rand − q_obs`` — minimum distance to the obstacles (5.3)–(5.4); the workspace
-   boundary is not an obstacle for the radius (spec §14.2 [R]).
+   boundary is not an obstacle for the radius (thesis-notes §14.2 [R]).
 2. *GenerateCircle / GenerateNode*: the largest square inscribed in the circle of radius
    ``‖d_min‖`` — side ``√2·‖d_min‖``, centred at ``q_rand``, axis-aligned — clipped to W.
 3. *ExpandNode*: grow first along the axis perpendicular to ``d_min`` (the axis of the smaller

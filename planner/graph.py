@@ -1,4 +1,4 @@
-"""Graph search over the cover — edges, cost (5.6) and Dijkstra (spec §14.3).
+"""Graph search over the cover — edges, cost (5.6) and Dijkstra (thesis-notes §14.3).
 
 Two nodes are joined when their interiors overlap; ``A`` is the overlap rectangle with centroid
 ``C_A``. The edge cost is (5.6)::

@@ -1,4 +1,4 @@
-"""Obstacle maps for the MPC-Graph planner (thesis Chapter 5, spec §14.1, §14.5).
+"""Obstacle maps for the MPC-Graph planner (thesis Chapter 5, thesis-notes §14.1, §14.5).
 
 A map is data: a rectangular workspace ``W = [xmin, xmax] × [zmin, zmax]`` in the vertical
 x–z plane, static obstacles (axis-aligned rectangles or convex polygons), a start and a goal.
@@ -22,7 +22,7 @@ JSON format (one object; unknown keys are errors)::
 Obstacles are closed sets: a point on an obstacle edge is *not* free (its obstacle distance is
 0). Nodes of the cover may touch obstacles (their interiors must not meet). The workspace
 boundary is not an obstacle for :meth:`ObstacleMap.distance` unless ``include_boundary=True``
-(spec §14.2 [R]: the circle radius of Algorithm 1 uses obstacle distance only, the square is
+(thesis-notes §14.2 [R]: the circle radius of Algorithm 1 uses obstacle distance only, the square is
 then clipped to W); it *is* a wall for :meth:`ObstacleMap.clearance` (node expansion).
 """
 
@@ -280,7 +280,7 @@ def _polygon_obstacle(value: Any, fld: str, W: Rect) -> ConvexPolygon:
 
 @dataclass(frozen=True)
 class ObstacleMap:
-    """Workspace, static obstacles, start and goal of one planning problem (spec §14.1).
+    """Workspace, static obstacles, start and goal of one planning problem (thesis-notes §14.1).
 
     Parameters
     ----------
@@ -554,7 +554,7 @@ class ObstacleMap:
         """Minimum distance from ``q`` to the obstacle set, (5.3)–(5.4): ``(d_min, ‖d_min‖)``.
 
         ``d_min = q − q_obs`` points from the nearest obstacle point to ``q``. By default the
-        workspace boundary is *not* an obstacle here (spec §14.2 [R]); see :meth:`distances`.
+        workspace boundary is *not* an obstacle here (thesis-notes §14.2 [R]); see :meth:`distances`.
         """
         vec, dist = self.distances(np.asarray(q, dtype=float).reshape(1, 2), include_boundary=include_boundary)
         return vec[0], float(dist[0])

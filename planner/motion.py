@@ -4,7 +4,7 @@ Every control step the reference is the centroid of the overlap between the curr
 and the next one on the path (the goal itself once the vehicle is in the goal node), and
 the current node's bounds are hard x/z constraints of the controller. Nodes advance when
 the vehicle enters the next node; when it leaves the cover a node is grown around it and
-the path is re-planned from there (spec §14.4).
+the path is re-planned from there (thesis-notes §14.4).
 
 The controller is reached through the small :class:`TrackingController` interface, so any
 MPC that can move its set point and position bounds cheaply fits (``controllers.mpc``).
@@ -51,7 +51,7 @@ class PlantLike(Protocol):
 class InputNoise:
     """Zero-mean white Gaussian noise added to the inputs, held over each sample.
 
-    ``sigma`` maps input names to standard deviations (SI). The default of spec §14.5 is
+    ``sigma`` maps input names to standard deviations (SI). The default of thesis-notes §14.5 is
     10 % of the hover thrust on each rotor (1.1 N) and 0.1 N·m on the joint torque.
     """
 

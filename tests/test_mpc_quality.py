@@ -100,7 +100,7 @@ def test_bounds_hold_and_thrusts_stay_smooth(model, preset, controller, tilt):
 
 # -- (3) no silent violations ------------------------------------------------------------------
 def test_a_run_beyond_a_bound_says_so_everywhere(capsys, tmp_path):
-    # The thesis' first-approach LQR (E4: appendage states unweighted) swings the appendage
+    # The thesis' first-approach LQR (appendage states unweighted, (6.3)) swings the appendage
     # past its 30° joint bound and asks more torque than the ±5 N·m joint can give.
     scn = Scenario(model="birotor_appendage", controller="lqr", duration=10.0,
                    initial={"theta1": 5.0}, reference={"x": 1.0, "z": 1.0})

@@ -15,7 +15,7 @@ _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weight
                 "soft": "soft", "slack_weight": "slack_weight", "terminal": "terminal",
                 "weighting": "weighting"}
 # [mpc] weighting = "scaled" reads the weights in MATLAB's toolbox convention, on variables
-# divided by scale factors: the spans of spec §10, or [mpc] scale = { x = 10.0, … }.
+# divided by scale factors: the spans of thesis-notes §10, or [mpc] scale = { x = 10.0, … }.
 # [mpc] max_iter = N caps OSQP's iterations of a warm-started step (default 4000,
 # controllers.mpc.OSQP_SETTINGS; a cold start keeps at least its own 10000). A step that
 # hits it ends "maximum iterations reached" and falls back (previous plan, then LQR); the
@@ -27,7 +27,7 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
     """The controller and the (Q, R) its cost amounts to on unscaled variables.
 
     ``[weights]`` Q / R give the MPC output / input weights (toolbox convention: they
-    weigh scaled variables, spec §10); ``[mpc]`` the horizons, rate weights, soft bounds
+    weigh scaled variables, thesis-notes §10); ``[mpc]`` the horizons, rate weights, soft bounds
     and slack weight; ``[limits]`` the input bounds and ``tau_rate_max``.
     """
     table = THESIS_MPC[model.name]

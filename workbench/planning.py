@@ -1,5 +1,5 @@
 """The MPC-Graph planner on the engine: maps → cover → Dijkstra → A-MPC flight, and
-Monte Carlo batches of flights under input noise (thesis Chapter 5, §6.1.4; spec §14).
+Monte Carlo batches of flights under input noise (thesis Chapter 5, §6.1.4; thesis-notes §14).
 
 ``plan``, ``fly`` and ``monte_carlo`` are what ``workbench plan`` and the GUI call.
 """
@@ -103,7 +103,7 @@ A-MPC otherwise swings the appendage over the top on long flights."""
 
 
 def tracker(model: models.Model, *, mode: str = "ampc"):
-    """The thesis' A-MPC (Table 6.4) set up for tracking (spec §14.4): the current node's
+    """The thesis' A-MPC (Table 6.4) set up for tracking (thesis-notes §14.4): the current node's
     bounds are hard x/z constraints, softened with the same exact penalty when noise makes
     them infeasible (counted). One [R] change for flights of tens of metres, recorded in
     the result: appendage output weights of TRACKER_APPENDAGE_WEIGHT; OSQP stops at 400
@@ -201,7 +201,7 @@ def monte_carlo(map_ref: Any, *, runs: int = 100,
     """``runs`` noisy flights per initial body angle; the summary table and every run.
 
     The graph is the same for all runs (map and ``seed``); runs differ in θ1(0) and in the
-    noise seed. Default noise: spec §14.5 (σ = 1.1 N per rotor, 0.1 N·m on τ).
+    noise seed. Default noise: thesis-notes §14.5 (σ = 1.1 N per rotor, 0.1 N·m on τ).
     """
     omap = load_map(map_ref)
     if isinstance(runs, bool) or not isinstance(runs, int) or not 1 <= runs <= 10_000:

@@ -4,7 +4,7 @@ Each table cell puts our number next to the thesis number with a verdict:
 
 * ``match`` — within the experiment's tolerance (matrices: within half a unit of the
   last printed digit);
-* ``differs`` — outside it; the cell's note (from the experiment file, spec §15/§19)
+* ``differs`` — outside it; the cell's note (from the experiment file, thesis-notes §15/§19)
   says why, or the report says the difference is unexplained;
 * ``not comparable`` — the thesis quantity is undefined (its "average cost" J, E10);
 * ``failed`` — our run diverged or could not be built; the reason is shown.

@@ -238,7 +238,7 @@ def rotor_thrusts(model: models.Model, u: np.ndarray) -> np.ndarray:
     s = np.column_stack([u[:, 0] / p["K_T"], u[:, 1] / (p["K_T"] * a), u[:, 2] / (p["K_T"] * a),
                          u[:, 3] / p["K_d"]])
     mix = np.array([[1, 1, 1, 1], [1, -1, 1, -1], [1, -1, -1, 1], [1, 1, -1, -1]]) / 4.0
-    omega_sq = np.clip(s @ mix.T, 0.0, None)  # ω_i² of rotors 1..4 (spec §6.3)
+    omega_sq = np.clip(s @ mix.T, 0.0, None)  # ω_i² of rotors 1..4 (thesis-notes §6.3)
     return omega_sq * p["K_T"] / (u_e[0] / 4)
 
 
