@@ -133,7 +133,8 @@ THESIS_MPC: dict[str, dict[str, Any]] = {
         "input_weights": (1.0, 1.0, 1.0, 1.0, 0.01, 0.01),
         "input_rate_weights": (0.1, 0.1, 0.1, 0.1, 0.01, 0.01),
         # Not printed. φ, θ 10 and every other state 1: the text says only that φ and θ were
-        # weighted more, so Q2 extends Q1's weights. Not the suggested 0.1 (thesis-notes R4) on the appendage
+        # weighted more, so Q2 extends Q1's weights. Not the suggested 0.1 (thesis-notes R4) on
+        # the appendage
         # (mirroring Table 6.4): on SI weights both fly, but with 0.1 the torque-rich
         # appendage (±5 N·m on 0.017 kg·m²) swings 2–3 times as far under A-MPC (13° against
         # 5.5° from φ(0) = θ(0) = 10°) and OSQP needs up to 545 iterations from θ(0) = 50°
@@ -588,7 +589,7 @@ class MPC:
         X, U = self._guess(x)
         cold = self._z is None
         total_iters, n_qp = 0, 0
-        u = None
+        u, res = None, None
         while True:
             ta = time.perf_counter()
             model = self._stage_models(X, U)

@@ -65,7 +65,8 @@ def spans(model: Model, overrides: dict[str, float] | None = None) -> tuple[np.n
     return dx, du
 
 
-def bryson(model: Model, overrides: dict[str, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+def bryson(model: Model, overrides: dict[str, float] | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
     """Bryson's rule (4.29): Q_ii = 1/max x_i², R_jj = 1/max u_j², max = half the span."""
     dx, du = spans(model, overrides)
     return np.diag((2.0 / dx) ** 2), np.diag((2.0 / du) ** 2)

@@ -45,8 +45,8 @@ def design_params(params: dict[str, float], preset: str, overrides: dict) -> dic
     """Parameters of the model the controllers are designed on.
 
     The thesis designed its conventional bi-rotor on M + m = 2.25 kg with the inertia scaled
-    by the same factor, 0.06375 kg·m², but simulated the bare 1.5 kg body (thesis-notes §19 E1): only
-    that pairing reproduces (4.2), (6.4) and Tables 6.2/6.3.
+    by the same factor, 0.06375 kg·m², but simulated the bare 1.5 kg body (thesis-notes §19
+    E1): only that pairing reproduces (4.2), (6.4) and Tables 6.2/6.3.
     """
     d = dict(params)
     if preset == "thesis":

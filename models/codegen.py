@@ -147,7 +147,8 @@ def generate(module_name: str) -> str:
 
 def main() -> None:
     OUT_DIR.mkdir(exist_ok=True)
-    (OUT_DIR / "__init__.py").write_text('"""Generated equations of motion (models/codegen.py)."""\n')
+    docstring = '"""Generated equations of motion (models/codegen.py)."""\n'
+    (OUT_DIR / "__init__.py").write_text(docstring)
     for name in MODEL_MODULES:
         (OUT_DIR / f"{name}.py").write_text(generate(name))
         print(f"wrote {OUT_DIR / (name + '.py')}")

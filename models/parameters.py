@@ -30,5 +30,6 @@ TABLE_4_1: dict[str, float] = {
 }
 
 PRESETS = ("thesis", "consistent")
-"""``thesis`` reproduces the thesis with its quirks (thesis-notes §19 E1, E2, E7); ``consistent`` uses
-one parameter set for design model and plant and applies the joint torque's reaction."""
+"""``thesis`` reproduces the thesis with its quirks (thesis-notes §19 E1, E2, E7);
+``consistent`` uses one parameter set for design model and plant and applies the joint
+torque's reaction."""

@@ -102,7 +102,8 @@ class Plant:
             self._f = model.f_list
 
     def _f_linear(self, x: list, u: list) -> list:
-        return (self._A @ (np.asarray(x) - self._xe) + self._B @ (np.asarray(u) - self._ue)).tolist()
+        dx, du = np.asarray(x) - self._xe, np.asarray(u) - self._ue
+        return (self._A @ dx + self._B @ du).tolist()
 
     def saturate(self, u: Sequence[float]) -> list:
         """Clip each input to [lower, upper]."""

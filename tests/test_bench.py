@@ -16,6 +16,7 @@ import pytest
 from models import ConfigError
 from models.plant import ODE_ATOL, ODE_RTOL
 from workbench import bench, defaults
+from workbench.bench import lqr as lqr_bench
 from workbench.cli import main
 
 
@@ -67,12 +68,12 @@ def test_quick_reaches_every_group_or_is_refused(monkeypatch):
 
 
 def test_a_broken_import_names_its_cause(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "workbench.load_bench", None)  # import fails
-    with pytest.raises(RuntimeError, match=r"'load' cannot be loaded from workbench\.load_bench"):
+    monkeypatch.setitem(sys.modules, "workbench.bench.load", None)  # import fails
+    with pytest.raises(RuntimeError, match=r"'load' cannot be loaded from workbench\.bench\.load"):
         bench.run_bench(only=["load"])
     assert main(["bench", "--only", "load"]) == 1
     err = capsys.readouterr().err
-    assert "workbench.load_bench" in err and "unknown group" not in err
+    assert "workbench.bench.load" in err and "unknown group" not in err
     for module, args in (("workbench.plan_cli", ["plan", "thesis"]),
                          ("workbench.server", ["serve"])):
         with monkeypatch.context() as m:
@@ -84,21 +85,21 @@ def test_a_broken_import_names_its_cause(monkeypatch, capsys):
 
 def test_lqr_baseline_is_the_same_integrator_and_names_its_weights(monkeypatch):
     seen = []
-    real = bench.solve_ivp
+    real = lqr_bench.solve_ivp
 
     def spy(*args, **kw):
         seen.append(kw)
         return real(*args, **kw)
 
-    monkeypatch.setattr(bench, "solve_ivp", spy)
-    monkeypatch.setattr(bench, "LQR_SCENARIOS", {
-        "quadrotor_appendage": bench.LQR_SCENARIOS["quadrotor_appendage"]})
+    monkeypatch.setattr(lqr_bench, "solve_ivp", spy)
+    monkeypatch.setattr(lqr_bench, "LQR_SCENARIOS", {
+        "quadrotor_appendage": lqr_bench.LQR_SCENARIOS["quadrotor_appendage"]})
     lines = []
-    out = bench.bench_lqr(quick=True, log=lines.append)
+    out = lqr_bench.bench_lqr(quick=True, log=lines.append)
     assert seen and all(kw["method"] == "LSODA" and kw["rtol"] == ODE_RTOL
                         and kw["atol"] == ODE_ATOL for kw in seen)
     q, _ = defaults.GUI_LQR_WEIGHTS["quadrotor_appendage"]
-    assert bench.LQR_SCENARIOS["quadrotor_appendage"]["weights"]["Q"] == q
+    assert lqr_bench.LQR_SCENARIOS["quadrotor_appendage"]["weights"]["Q"] == q
     assert "Q = diag(1, 1, 1, 1, 1, 1, 0.1, 0.1" in lines[0] and "LSODA" in lines[0]
     assert out["lqr_max_diff_vs_solve_ivp.quadrotor_appendage"] < 1e-5  # one trajectory
     assert out["lqr_speedup_vs_solve_ivp.quadrotor_appendage"] > 0
@@ -107,13 +108,13 @@ def test_lqr_baseline_is_the_same_integrator_and_names_its_weights(monkeypatch):
 def test_every_lqr_bench_scenario_flies():
     from workbench import Scenario, run
 
-    for name, extra in bench.LQR_SCENARIOS.items():
+    for name, extra in lqr_bench.LQR_SCENARIOS.items():
         r = run(Scenario.from_dict({"model": name, "duration": 20.0, **extra}))
         assert r.status == "ok", (name, r.reason)  # a figure of a diverged run is no figure
 
 
 def test_memory_is_read_for_the_server_and_its_workers():
-    from workbench.load_bench import ServerProcess
+    from workbench.bench.load import ServerProcess
 
     # A stand-in "server" whose child holds ~100 MiB: the total must include the child.
     code = ("import subprocess, sys, time; "

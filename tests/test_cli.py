@@ -62,7 +62,8 @@ BAD = {
     "zero duration": ('model = "birotor"\nduration = 0\n', "duration"),
     "unstabilizable design": ('model = "birotor"\n[weights]\nQ = [0, 0, 0, 0, 0, 0]\n', "weights"),
     "typo key": ('model = "birotor"\nduraton = 3\n', "duraton"),
-    "reversed limits": ('model = "birotor"\ncontroller = "clqr"\n[limits]\nF1 = [30, 0]\n', "limits.F1"),
+    "reversed limits": ('model = "birotor"\ncontroller = "clqr"\n[limits]\nF1 = [30, 0]\n',
+                        "limits.F1"),
     "bad toml": ('model = "birotor\n', "scenario"),
 }
 
@@ -165,8 +166,10 @@ def test_a_single_flight_refuses_a_repeated_theta1():
     p = workbench("plan", "thesis", "--theta1", "0", "--theta1", "15")
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: --theta1:") and "--monte-carlo" in lines[0]
-    assert "repeatable with --monte-carlo only" in " ".join(workbench("plan", "--help").stdout.split())
+    assert len(lines) == 1 and lines[0].startswith("error: --theta1:")
+    assert "--monte-carlo" in lines[0]
+    help_text = " ".join(workbench("plan", "--help").stdout.split())
+    assert "repeatable with --monte-carlo only" in help_text
 
 
 def test_exit_statuses_are_documented():

@@ -1,4 +1,4 @@
-"""The workbench server through real websocket connections (:mod:`workbench.gui.probe`
+"""The workbench server through real websocket connections (:mod:`workbench.bench.probe`
 speaks viser's protocol, as a browser tab does): sessions at once keep to their own
 results, and a tab that drops — mid-run or while it connects — leaves no work behind.
 
@@ -18,9 +18,9 @@ import pytest
 
 viser = pytest.importorskip("viser")
 
-from workbench.gui.probe import Probe  # noqa: E402
+from workbench.bench.probe import Probe  # noqa: E402
 from workbench.gui.settings import Settings  # noqa: E402
-from workbench.load_bench import LoadSession, owners_of, session_weights, weight_key  # noqa: E402
+from workbench.bench.load import LoadSession, owners_of, session_weights, weight_key  # noqa: E402
 from workbench.server import start  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection")

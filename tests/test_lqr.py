@@ -32,17 +32,18 @@ def test_discrete_lqr_is_not_what_the_thesis_printed():
 
 
 ROWS = [  # Table 6.3 rows 1–4: (Q_conv, R_conv, Q_app, R_app, conv (deg, s), app (deg, s))
-    ([1, 1, 1, 1, 1, 1], [1, 1], [1, 1, 1, 0, 1, 1, 1, 0], [1, 1, .01], (-6.52, 1.18), (-6.03, 1.04)),
-    ([1, 1, 1, 1, 1, 1], [10, 10], [1, 1, 1, 0, 1, 1, 1, 0], [10, 10, .01], (-5.38, 1.56), (-6.55, 0.97)),
-    ([1, 1, 10, 1, 1, 1], [1, 1], [1, 1, 10, 0, 1, 1, 1, 0], [1, 1, .01], (-6.06, 1.21), (-5.51, 1.07)),
-    ([1, 1, 10, 1, 1, 1], [10, 10], [1, 1, 10, 0, 1, 1, 1, 0], [10, 10, .01], (-5.12, 1.58), (-6.04, 1.01)),
+    ([1, 1, 1, 1, 1, 1], [1, 1], [1, 1, 1, 0, 1, 1, 1, 0], [1, 1, .01], (-6.52, 1.18), (-6.03, 1.04)),  # noqa: E501 (printed table)
+    ([1, 1, 1, 1, 1, 1], [10, 10], [1, 1, 1, 0, 1, 1, 1, 0], [10, 10, .01], (-5.38, 1.56), (-6.55, 0.97)),  # noqa: E501 (printed table)
+    ([1, 1, 10, 1, 1, 1], [1, 1], [1, 1, 10, 0, 1, 1, 1, 0], [1, 1, .01], (-6.06, 1.21), (-5.51, 1.07)),  # noqa: E501 (printed table)
+    ([1, 1, 10, 1, 1, 1], [10, 10], [1, 1, 10, 0, 1, 1, 1, 0], [10, 10, .01], (-5.12, 1.58), (-6.04, 1.01)),  # noqa: E501 (printed table)
 ]
 
 
 @pytest.mark.parametrize("row", range(4))
 def test_table_6_3_rows_1_to_4(row):
     qc, rc, qa, ra, conv, app = ROWS[row]
-    for model, Q, R, (deg, cross) in (("birotor", qc, rc, conv), ("birotor_appendage", qa, ra, app)):
+    for model, Q, R, (deg, cross) in (("birotor", qc, rc, conv),
+                                      ("birotor_appendage", qa, ra, app)):
         r = run(Scenario.from_dict({"model": model, "duration": 20.0, "initial": {"theta1": 5.0},
                                     "reference": {"x": 1.0, "z": 1.0},
                                     "weights": {"Q": Q, "R": R}}))

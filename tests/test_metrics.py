@@ -23,10 +23,11 @@ def test_first_order_step():
 def test_second_order_overshoot_formula():
     zeta, wn = 0.4, 3.0
     wd = wn * math.sqrt(1 - zeta**2)
-    y = 1 - np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * T))
+    y = 1 - np.exp(-zeta * wn * T) * (np.cos(wd * T)
+                                      + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * T))
     m = step_metrics(T, 2 + 3 * y, 5.0)  # offset start, step of 3
-    assert m["overshoot_pct"] == pytest.approx(100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)),
-                                               abs=1e-3)
+    expected = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    assert m["overshoot_pct"] == pytest.approx(expected, abs=1e-3)
 
 
 def test_regulation_crossings_ignore_ripple():

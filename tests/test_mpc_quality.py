@@ -140,7 +140,7 @@ def test_nmpc_step_matches_an_independent_solve_of_the_same_nlp():
     u = c.step(0.0, x0)
     assert c.stats()["failures"] == 0 and c.stats()["sqp_iterations_max"] < 50
     assert c.last_plan.slack.max() < 1e-7  # no bound relaxed: the hard-bounded NLP applies
-    n, k, Np, Nc = c.n, c.k, c.Np, c.Nc
+    k, Np, Nc = c.k, c.Np, c.Nc
     Q = np.diag(c.Qy)
     P = c.qp.P_N
     blocked = np.minimum(np.arange(Np), Nc - 1)

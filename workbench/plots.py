@@ -30,7 +30,8 @@ def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
         states = []
         for r in results:
             for n in r.model.state_names:
-                if n not in states and not (n.endswith("_dot") or n in ("vx", "vy", "vz", "p", "q", "r")):
+                rate = n.endswith("_dot") or n in ("vx", "vy", "vz", "p", "q", "r")
+                if n not in states and not rate:
                     states.append(n)
     if inputs is None:
         inputs = []

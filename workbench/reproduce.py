@@ -313,7 +313,8 @@ def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, 
         for row in summary["table"]:
             key = f"θ1(0) = {row['theta1_deg']:g}°"
             for label, key_ in (("success %", "success_rate"), ("collision %", "collision_rate"),
-                                 ("timeout %", "timeout_rate"), ("runs with violations %", "violation_rate"),
+                                 ("timeout %", "timeout_rate"),
+                                 ("runs with violations %", "violation_rate"),
                                  ("violations in first node %", "violations_in_first_node_share"),
                                  ("deepest violation m", "violation_depth_max_m"),
                                  ("mean time to goal s", "time_to_goal_mean_s")):
@@ -324,11 +325,13 @@ def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, 
         table = {r["theta1_deg"]: r for r in summary["table"]}
         if 60.0 in table and 0.0 in table:
             worse = table[60.0]["success_rate"] < table[0.0]["success_rate"]
+            verdict = ("confirmed" if worse and table[60.0]["collision_rate"] > 0
+                       else "not confirmed")
             checks.append(("failures (collisions) appear for large initial body angles such as 60°",
                            preset, f"success {table[60.0]['success_rate']:.0%} at 60° against "
                                    f"{table[0.0]['success_rate']:.0%} at 0°, collisions "
                                    f"{table[60.0]['collision_rate']:.0%}: "
-                                   f"{'confirmed' if worse and table[60.0]['collision_rate'] > 0 else 'not confirmed'}"))
+                                   f"{verdict}"))
         share = table.get(60.0, {}).get("violations_in_first_node_share")
         if share is not None:
             checks.append(("node-constraint violations happen mostly in the first node", preset,
@@ -421,7 +424,8 @@ def _markdown(sections: Sequence[Section]) -> str:
 def _html(sections: Sequence[Section]) -> str:
     parts = ["<!doctype html><html><head><meta charset='utf-8'>",
              "<title>Thesis reproduction report</title><style>",
-             "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}",
+             "body{font-family:system-ui,sans-serif;max-width:1200px;margin:2em auto;"
+             "padding:0 1em}",
              "table{border-collapse:collapse;font-size:13px;margin:1em 0}",
              "td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}",
              ".match{background:#e6f4ea}.differs{background:#fdecea}.failed{background:#fde2c8}",

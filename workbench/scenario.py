@@ -376,7 +376,8 @@ def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
                               f"names, got {soft!r}")
         for n in names:
             if n not in ("outputs", "all", "none") and n not in spec.state_names:
-                raise ConfigError("mpc.soft", f"unknown state {n!r}{_did_you_mean(n, spec.state_names)}"
+                hint = _did_you_mean(n, spec.state_names)
+                raise ConfigError("mpc.soft", f"unknown state {n!r}{hint}"
                                   f"; states are {', '.join(spec.state_names)}")
     if "input_rate_weights" in mpc:
         w = mpc["input_rate_weights"]

@@ -9,7 +9,7 @@ from typing import Callable
 import planner
 from planner.montecarlo import process_pool
 
-from . import planning
+from .. import planning
 
 
 def _warm(_: int) -> None:

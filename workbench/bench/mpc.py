@@ -12,7 +12,7 @@ slack penalty, OSQP tolerances) at the states our A-MPC visited, replayed in ord
 * ``dpp``: one problem with ``cvxpy.Parameter`` for Ad, Bd, dd, x(k), u(k−1), built once
   and re-solved each step (cvxpy's fast path, DPP, warm-started).
 
-Both include the re-linearization in their step time. Run ``python -m controllers.mpc_bench``.
+Both include the re-linearization in their step time. Run ``python -m workbench.bench.mpc``.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ import numpy as np
 import models
 from models.plant import Plant
 
-from .mpc import MPC, thesis_mpc
-from .simulate import simulate
+from controllers.mpc import MPC, thesis_mpc
+from controllers.simulate import simulate
 
 SCENARIO = {"pitch_deg": 30.0, "x_ref": 1.0}
 BENCH_MODELS = ("birotor_appendage", "quadrotor_appendage")

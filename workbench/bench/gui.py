@@ -42,8 +42,8 @@ GOAL_AMPC_MS = 1500.0
 
 
 def _sessions(server, n: int, model: str, **scenario) -> list:
-    from .gui.session import Session
-    from .gui.settings import Settings, default_scenario
+    from ..gui.session import Session
+    from ..gui.settings import Settings, default_scenario
 
     out = []
     for i in range(n):

@@ -3,7 +3,7 @@ connections.
 
 The workbench runs as its own process (``python -m workbench serve`` on 127.0.0.1, a free
 port), so its resident memory can be read from ``/proc/<pid>/status``. Eight
-:class:`~workbench.gui.probe.Probe` clients connect as browsers would; each one moves its
+:class:`~workbench.bench.probe.Probe` clients connect as browsers would; each one moves its
 session's ``Q·z`` slider (LQR, the default scenario: 5° tilt, 1 m step in x, 10 s) through
 values no other session uses and waits for the result of each change before the next one
 (closed loop, no think time: eight runs always in flight on the server). A result is
@@ -66,7 +66,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 import numpy as np
 
 if TYPE_CHECKING:
-    from .gui.probe import Element
+    from .probe import Element
 
 Log = Callable[[str], None] | None
 SESSIONS = 8
@@ -128,7 +128,7 @@ class LoadSession:
     """Index of the next value of ``values`` to set."""
 
     def __post_init__(self) -> None:
-        from .gui.probe import Probe
+        from .probe import Probe
 
         self._seen: deque[str] = deque(maxlen=4)
         self.probe = Probe(self.url, storage=self.storage, on_update=self._on_update)

@@ -1,0 +1,147 @@
+"""``workbench bench``: speed figures, each against a baseline measured in the same run.
+
+Figures are medians of repeated runs (the machines are noisy); every group logs what it
+measured and returns flat ``name: number`` pairs for ``--json``.
+
+A figure a group could not measure (NaN, ±inf or None: a latency with no samples, a
+baseline whose library is missing) stays in the output as None (JSON null) and is counted
+in ``bench_failures``; a figure beyond a promise of the README (:data:`GOALS`) is counted in
+``bench_goals_missed``. ``workbench bench`` exits with status 3 when either is non-zero.
+
+The groups live one module each in this package (``dynamics``, ``lqr``, ``mpc``,
+``planner``, ``gui``, ``load``, ``fuzz``; ``probe`` is the websocket client the load group
+drives the server with) and are imported only when they run: nothing outside ``workbench.bench``
+imports them.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import statistics
+import time
+from typing import Callable, Iterable
+
+import models
+
+Log = Callable[[str], None] | None
+Figures = dict[str, float | None]
+
+GROUPS: dict[str, str | Callable[..., Figures]] = {
+    # "module:function", imported when the group runs: a module that fails to import fails
+    # its group with the real cause instead of disappearing from the list.
+    "models": "workbench.bench.dynamics:bench_models",
+    "lqr": "workbench.bench.lqr:bench_lqr",
+    "mpc": "workbench.bench.mpc:bench_all",
+    "planner": "workbench.bench.planner:run",
+    "gui": "workbench.bench.gui:run",
+    "load": "workbench.bench.load:run",
+    "fuzz": "workbench.bench.fuzz:run",
+}
+"""Benchmark groups by name; each takes ``log`` and ``quick`` keywords."""
+
+GOALS: dict[str, float] = {
+    "memory_growth_ratio": 1.10,  # README: server + workers grow ≤ 10 % from 100 to 1000 re-runs
+    # MPC on the large-tilt scenario (θ(0) = 30°, unit step in x): speed with its quality.
+    "ampc_step_ms_median.birotor_appendage": 0.5,
+    "ampc_step_ms_median.quadrotor_appendage": 1.0,
+    "ampc_step_ms_p99.birotor_appendage": 3.0,
+    "ampc_step_ms_p99.quadrotor_appendage": 3.0,
+    "ampc_step_ms_max.birotor_appendage": 10.0,  # a fifth of Ts
+    "ampc_step_ms_max.quadrotor_appendage": 10.0,
+    "ampc_bound_excess_deg.birotor_appendage": 0.5,
+    "ampc_bound_excess_deg.quadrotor_appendage": 0.5,
+    "ampc_thrust_tv_n.birotor_appendage": 30.0,
+    "ampc_thrust_tv_n.quadrotor_appendage": 30.0,
+    "nmpc_step_ms_median.birotor_appendage": 5.0,
+    "nmpc_cost_gap_vs_ipopt.birotor_appendage": 0.01,
+}
+"""Upper bounds the README promises: a figure above its bound is counted as missed."""
+
+GOALS_AT_LEAST: dict[str, float] = {
+    "nmpc_speedup_vs_ipopt.birotor_appendage": 10.0,
+}
+"""Lower bounds: a figure below its bound is counted as missed."""
+"""Upper bounds the README promises; a figure above its bound is a missed goal."""
+
+
+def median_time(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def group(name: str) -> Callable[..., Figures]:
+    """The function of benchmark group ``name``.
+
+    Raises
+    ------
+    ConfigError
+        ``bench --only`` for an unknown name.
+    RuntimeError
+        When the group's module cannot be imported (its cause attached and named).
+    """
+    if name not in GROUPS:
+        raise models.ConfigError("bench --only", f"unknown group {name!r}; groups: "
+                                 f"{', '.join(GROUPS)}")
+    target = GROUPS[name]
+    if callable(target):
+        return target
+    module, _, attr = target.partition(":")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise RuntimeError(f"bench group {name!r} cannot be loaded from {target}: "
+                           f"{type(exc).__name__}: {exc}") from exc
+
+
+def _finite_or_none(value: object) -> float | None:
+    if value is None or isinstance(value, bool):
+        return None
+    v = float(value)  # type: ignore[arg-type]
+    return v if math.isfinite(v) else None
+
+
+def run_bench(*, quick: bool = False, only: Iterable[str] | None = None, log: Log = None
+              ) -> Figures:
+    """Run the benchmark groups (all, or ``only``) and return every figure by name, plus
+    ``bench_failures`` (figures not measured: None) and ``bench_goals_missed``.
+
+    Raises
+    ------
+    ConfigError
+        ``bench --only`` for an unknown group; ``bench --quick`` for a group without a
+        quick mode (asked for, it is never silently ignored).
+    RuntimeError
+        A group that cannot be loaded.
+    """
+    names = list(only) if only else list(GROUPS)
+    functions = {name: group(name) for name in names}  # every name checked before any runs
+    if quick:
+        slow = [n for n, fn in functions.items() if "quick" not in inspect.signature(fn).parameters]
+        if slow:
+            raise models.ConfigError("bench --quick", f"group {slow[0]!r} has no quick mode; "
+                                     "run it without --quick")
+    out: Figures = {}
+    for name, fn in functions.items():
+        if log:
+            log(f"== {name}")
+        figures = fn(log=log, quick=True) if quick else fn(log=log)
+        out.update({k: _finite_or_none(v) for k, v in figures.items()})
+    failures = sorted(k for k, v in out.items() if v is None)
+    missed = sorted([f"{k} = {out[k]:.3f} > {bound:g}" for k, bound in GOALS.items()
+                     if out.get(k) is not None and out[k] > bound]  # type: ignore[operator]
+                    + [f"{k} = {out[k]:.3f} < {bound:g}" for k, bound in GOALS_AT_LEAST.items()
+                       if out.get(k) is not None and out[k] < bound])  # type: ignore[operator]
+    if log:
+        if failures:
+            log(f"NOT MEASURED ({len(failures)}): {', '.join(failures)} (null in --json)")
+        for line in missed:
+            log(f"GOAL MISSED: {line}")
+    out["bench_failures"] = float(len(failures))
+    out["bench_goals_missed"] = float(len(missed))
+    return out
