@@ -1,11 +1,15 @@
 """Per-model defaults the thesis uses when a scenario leaves a setting out, and where the
-browser departs from them (and why)."""
+browser departs from them (and why): the one place the engine, the CLI and the GUI ask
+"what are the defaults for this model and controller".
+
+The MPC tuning itself (Tables 6.4/6.7: horizons, weights, state and input bounds) lives in
+:data:`controllers.mpc.THESIS_MPC`; the functions here read it from there.
+"""
 
 from __future__ import annotations
 
-import math
-
-INF = math.inf
+from controllers.mpc import MODES as MPC_CONTROLLERS
+from controllers.mpc import THESIS_MPC
 
 LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
     # First-approach weights (6.3) and (6.6); appendage states unweighted, torque 0.01 (§11.2).
@@ -14,14 +18,6 @@ LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
     "quadrotor": ([1] * 12, [1] * 4),
     "quadrotor_appendage": ([1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0],
                             [1, 1, 1, 1, 0.01, 0.01]),
-}
-
-INPUT_BOUNDS: dict[str, tuple[list[float], list[float]]] = {
-    # Tables 6.4 and 6.7: the physical input ranges constrained LQR and MPC respect.
-    "birotor": ([0, 0], [30, 30]),
-    "birotor_appendage": ([0, 0, -5], [30, 30, 5]),
-    "quadrotor": ([0, -5, -5, -0.55], [100, 5, 5, 0.55]),
-    "quadrotor_appendage": ([0, -5, -5, -0.55, -5, -5], [100, 5, 5, 0.55, 5, 5]),
 }
 
 GUI_LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
@@ -39,3 +35,36 @@ GUI_LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
                             [1, 1, 1, 1, 0.01, 0.01]),
 }
 """The browser's LQR / constrained-LQR weights per model (others: :data:`LQR_WEIGHTS`)."""
+
+
+def weights(model_name: str, controller: str, *, browser: bool = False
+            ) -> tuple[list[float], list[float]]:
+    """(Q, R) diagonals a run of ``controller`` uses when its scenario gives none: the
+    thesis' first-approach LQR weights (6.3)/(6.6) for the LQR family, the Tables 6.4/6.7
+    output and input weights for the MPC family. ``browser``: the browser's own LQR-family
+    weights where it departs from the thesis' (:data:`GUI_LQR_WEIGHTS`)."""
+    if controller in MPC_CONTROLLERS:
+        table = THESIS_MPC[model_name]
+        return list(table["output_weights"]), list(table["input_weights"])
+    q, r = (GUI_LQR_WEIGHTS if browser and model_name in GUI_LQR_WEIGHTS
+            else LQR_WEIGHTS)[model_name]
+    return list(q), list(r)
+
+
+def horizons(model_name: str) -> tuple[int, int]:
+    """(Np, Nc) of the thesis' MPC tuning (Tables 6.4/6.7), steps."""
+    table = THESIS_MPC[model_name]
+    return int(table["Np"]), int(table["Nc"])
+
+
+def input_bounds(model_name: str) -> tuple[list[float], list[float]]:
+    """Input bounds (lower, upper) of Tables 6.4/6.7, SI: what constrained LQR and MPC
+    respect and what a run is judged against."""
+    table = THESIS_MPC[model_name]
+    return list(table["u_min"]), list(table["u_max"])
+
+
+def state_bounds(model_name: str) -> tuple[list[float], list[float]]:
+    """State bounds (lower, upper) of Tables 6.4/6.7, SI (±inf: unbounded)."""
+    table = THESIS_MPC[model_name]
+    return list(table["y_min"]), list(table["y_max"])

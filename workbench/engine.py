@@ -16,7 +16,6 @@ import numpy as np
 
 import models
 from controllers import LQR, SimResult, diagonal, lqr_gain, scaled, simulate, spans
-from controllers.mpc import MODES, THESIS_MPC
 from controllers.weights import bryson
 from models import ConfigError, Model
 from models.plant import MAX_STEPS, Plant
@@ -25,7 +24,7 @@ from . import defaults
 from .metrics import quadratic_cost, step_metrics, thrust_effort
 from .scenario import Scenario
 
-MPC_CONTROLLERS = MODES
+MPC_CONTROLLERS = defaults.MPC_CONTROLLERS
 
 
 @dataclass
@@ -150,7 +149,7 @@ def input_bounds(model: Model, scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
     if scn.controller == "lqr":
         lo, hi = np.full(k, -math.inf), np.full(k, math.inf)
     else:
-        lo, hi = (np.array(v, float) for v in defaults.INPUT_BOUNDS[model.name])
+        lo, hi = (np.array(v, float) for v in defaults.input_bounds(model.name))
     limits = dict(scn.limits)
     if "tau_max" in limits:
         taus = model.spec.appendage_inputs
@@ -232,7 +231,7 @@ def setup(scn: Scenario) -> Setup:
         Q, R = weights(model, scn)
         if "tau_rate_max" in scn.limits:
             raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
-                              f"controller ({', '.join(MODES)})")
+                              f"controller ({', '.join(MPC_CONTROLLERS)})")
         try:
             A, B = model.design.linearize()
         except (ZeroDivisionError, OverflowError, ValueError):
@@ -310,9 +309,9 @@ def operating_bounds(model: Model, scn: Scenario
     every controller — an unconstrained LQR that asks more than a rotor gives is reported
     too. Returns (state_lo (n,), state_hi (n,), input_lo (k,), input_hi (k,)), ±inf where
     unbounded."""
-    table = THESIS_MPC[model.name]
     lo, hi = input_bounds(model, replace(scn, controller="mpc"))
-    return (np.array(table["y_min"], float), np.array(table["y_max"], float), lo, hi)
+    s_lo, s_hi = defaults.state_bounds(model.name)
+    return np.array(s_lo, float), np.array(s_hi, float), lo, hi
 
 
 def violations(model: Model, x: np.ndarray, u: np.ndarray, state_lo: np.ndarray,

@@ -45,8 +45,6 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
             kw[target] = scn.mpc[key]
     if "max_iter" in scn.mpc:  # ranges of every [mpc] value: Scenario.validate
         kw["solver_settings"] = {"max_iter": scn.mpc["max_iter"]}
-    if "Nc" in kw and kw["Nc"] > kw.get("Np", table["Np"]):
-        raise ConfigError("mpc.Nc", "the control horizon must not exceed Np")
     if "tau_rate_max" in scn.limits:
         if not model.spec.appendage_inputs:
             raise ConfigError("limits.tau_rate_max", f"{model.name} has no appendage torque")

@@ -154,7 +154,7 @@ def fly(map_ref: Any, *, seed: int = 0, initial: Mapping[str, float] | None = No
     start = time.perf_counter()
     cover, path = plan(map_ref, seed=seed)
     m = models.get(model, preset)
-    lo, hi = defaults.INPUT_BOUNDS[m.name]
+    lo, hi = defaults.input_bounds(m.name)
     plant = Plant(m, "nonlinear", lo, hi)
     if isinstance(noise, Mapping):
         for k, v in noise.items():

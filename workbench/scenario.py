@@ -40,7 +40,6 @@ MAX_SAMPLES; horizons at most MAX_HORIZON steps (each OSQP step is also bounded 
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import tomllib
@@ -50,12 +49,14 @@ from typing import Any
 
 import models
 import static
-from models import ConfigError
+from controllers.mpc import MODES as MPC_MODES
+from controllers.mpc import THESIS_MPC, WEIGHTINGS
+from models import ConfigError, did_you_mean, reject_unknown, whole_number
 
 SCENARIO_DIR = static.folder("scenarios")
 """Folder of the shipped scenarios (``static/scenarios/*.toml``), through the package."""
-CONTROLLERS = ("lqr", "clqr", "mpc", "ampc", "ampc_ltv", "nmpc")
-WEIGHTINGS = ("si", "scaled")
+CONTROLLERS = ("lqr", "clqr") + MPC_MODES
+"""Scenario ``controller`` values: LQR, constrained LQR and the MPC family."""
 PLANTS = ("nonlinear", "linear")
 MAX_DURATION = 3600.0
 MAX_FILE_BYTES = 1_000_000
@@ -139,7 +140,7 @@ class Scenario:
         """Build and validate a scenario from plain data."""
         if not isinstance(data, dict):
             raise ConfigError("scenario", "must be a table of settings")
-        _reject_unknown(data, _TOP_KEYS, "")
+        reject_unknown(data, _TOP_KEYS, "")
         kwargs = {k: data[k] for k in data}
         for table in ("weights", "initial", "reference", "limits", "params", "mpc", "lqr"):
             if table in kwargs and not isinstance(kwargs[table], dict):
@@ -170,9 +171,9 @@ class Scenario:
         for key in ("name", "description"):
             if not isinstance(getattr(self, key), str):
                 raise ConfigError(key, "must be a string")
-        _reject_unknown(self.weights, _WEIGHT_KEYS, "weights.")
-        _reject_unknown(self.mpc, _MPC_KEYS, "mpc.")
-        _reject_unknown(self.lqr, _LQR_KEYS, "lqr.")
+        reject_unknown(self.weights, _WEIGHT_KEYS, "weights.")
+        reject_unknown(self.mpc, _MPC_KEYS, "mpc.")
+        reject_unknown(self.lqr, _LQR_KEYS, "lqr.")
         samples = self.duration / self.output_dt
         if samples > MAX_SAMPLES:
             raise ConfigError("output_dt", f"duration / output_dt = {samples:.3g} samples; at "
@@ -182,7 +183,7 @@ class Scenario:
             if self.lqr["design"] == "discrete" and self.sample_time is None:
                 raise ConfigError("lqr.design", "a discrete LQR needs sample_time > 0")
         if "max_steps" in self.lqr:
-            _whole("lqr.max_steps", self.lqr["max_steps"], 1, MAX_LSODA_STEPS)
+            whole_number("lqr.max_steps", self.lqr["max_steps"], 1, MAX_LSODA_STEPS)
             if self.sample_time is not None:
                 raise ConfigError("lqr.max_steps", "bounds LSODA on a continuous law; this "
                                   f"scenario is sampled (sample_time = {self.sample_time} s)")
@@ -263,10 +264,8 @@ def scenario_path(name_or_path: str | Path) -> Path:
     stem = name[:-5] if name.endswith(".toml") else name
     if "/" not in name and stem in shipped:
         return SCENARIO_DIR / f"{stem}.toml"
-    hint = difflib.get_close_matches(stem, shipped, n=1)
-    extra = f"; did you mean {hint[0]!r}?" if hint else ""
-    raise ConfigError("scenario", f"no such file or shipped scenario: {name}; shipped: "
-                      f"{', '.join(shipped)}{extra}")
+    raise ConfigError("scenario", f"no such file or shipped scenario: {name}"
+                      f"{did_you_mean(stem, shipped)}; shipped: {', '.join(shipped)}")
 
 
 def _toml_value(value: Any) -> str:
@@ -281,19 +280,6 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     raise TypeError(f"cannot write {value!r} to TOML")
-
-
-def _reject_unknown(data: dict, allowed: tuple[str, ...] | list[str], prefix: str,
-                    what: str = "key") -> None:
-    for key in data:
-        if key not in allowed:
-            raise ConfigError(f"{prefix}{key}", f"unknown {what}{_did_you_mean(key, allowed)}; "
-                              f"allowed: {', '.join(allowed)}")
-
-
-def _did_you_mean(key: Any, allowed: tuple[str, ...] | list[str]) -> str:
-    hint = difflib.get_close_matches(str(key), list(allowed), n=1)
-    return f" (did you mean {hint[0]!r}?)" if hint else ""
 
 
 def _check_weights(field_name: str, values: Any, names: tuple[str, ...],
@@ -328,7 +314,7 @@ def _check_limits(limits: dict[str, Any], spec: Any) -> None:
         fld = f"limits.{key}"
         if key in ("tau_max", "tau_rate_max") and not spec.appendage_inputs:
             raise ConfigError(fld, f"{spec.name} has no appendage torque")
-        _reject_unknown({key: None}, allowed, "limits.", "limit")
+        reject_unknown({key: None}, allowed, "limits.", "limit")
         if key in ("tau_max", "tau_rate_max"):
             _limit_number(fld, value, positive=True)
         elif key in inputs:
@@ -347,23 +333,18 @@ def _check_limits(limits: dict[str, Any], spec: Any) -> None:
                                   f"{name}_max = {hi:g}")
 
 
-def _whole(field_name: str, value: Any, low: int, high: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ConfigError(field_name, f"must be a whole number in [{low}, {high}], "
-                          f"got {value!r}")
-    return value
-
-
 def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
     """``[mpc]`` value types and ranges (the controller checks the rest, mpc_setup)."""
     for key in ("Np", "Nc"):
         if key in mpc:
-            _whole(f"mpc.{key}", mpc[key], 1, MAX_HORIZON)
-    if "Np" in mpc and "Nc" in mpc and mpc["Nc"] > mpc["Np"]:
-        raise ConfigError("mpc.Nc", f"the control horizon ({mpc['Nc']}) must not exceed "
-                          f"Np = {mpc['Np']}")
+            whole_number(f"mpc.{key}", mpc[key], 1, MAX_HORIZON)
+    if "Nc" in mpc:
+        Np = mpc.get("Np", THESIS_MPC[spec.name]["Np"])
+        if mpc["Nc"] > Np:
+            raise ConfigError("mpc.Nc", f"the control horizon ({mpc['Nc']}) must not exceed "
+                              f"Np = {Np}")
     if "max_iter" in mpc:
-        _whole("mpc.max_iter", mpc["max_iter"], 1, MAX_ITER)
+        whole_number("mpc.max_iter", mpc["max_iter"], 1, MAX_ITER)
     if "slack_weight" in mpc:
         _number("mpc.slack_weight", mpc["slack_weight"], low=0.0, high=1e12, low_open=True)
     if "terminal" in mpc and not isinstance(mpc["terminal"], bool):
@@ -376,7 +357,7 @@ def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
                               f"names, got {soft!r}")
         for n in names:
             if n not in ("outputs", "all", "none") and n not in spec.state_names:
-                hint = _did_you_mean(n, spec.state_names)
+                hint = did_you_mean(n, spec.state_names)
                 raise ConfigError("mpc.soft", f"unknown state {n!r}{hint}"
                                   f"; states are {', '.join(spec.state_names)}")
     if "input_rate_weights" in mpc:
@@ -399,7 +380,7 @@ def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
         if not isinstance(scale, dict):
             raise ConfigError("mpc.scale", "must be a table of scale factors by state/input name")
         names = list(spec.state_names + spec.input_names)
-        _reject_unknown(scale, names, "mpc.scale.", "state or input")
+        reject_unknown(scale, names, "mpc.scale.", "state or input")
         for name, v in scale.items():
             _number(f"mpc.scale.{name}", v, low=0.0, high=1e6, low_open=True)
 
