@@ -1,11 +1,23 @@
-"""Controllers on linear models and QPs: LQR, constrained LQR, MPC, adaptive MPC.
+"""Controllers on linear models and QPs: LQR, constrained LQR, MPC, adaptive MPC, NMPC.
 
-Knows models, never a GUI. ``simulate`` closes the loop around a ``models.plant.Plant``.
+Knows models, never a GUI. :func:`simulate` closes the loop around a :class:`models.Plant`.
+
+>>> import models, controllers
+>>> p2 = models.get("birotor_appendage")
+>>> mpc = controllers.thesis_mpc(p2, mode="ampc", x_ref={"x": 1.0})
+>>> x0 = p2.hover()[0]
+>>> run = controllers.simulate(models.Plant(p2, "nonlinear", mpc.u_min, mpc.u_max), mpc, x0, 2.0)
+>>> run.status
+'ok'
 """
 
 from .lqr import LQR, lqr_gain
-from .simulate import Cancelled, SimResult, simulate
+from .mpc import MODES, MPC, THESIS_MPC, Plan, thesis_mpc
+from .prediction import rk4_linearize, zoh_affine
+from .simulate import (Cancelled, ContinuousController, Controller, SampledController, SimResult,
+                       simulate)
 from .weights import bryson, check_weights, diagonal, scaled, spans
 
-__all__ = ["Cancelled", "LQR", "SimResult", "bryson", "check_weights", "diagonal", "lqr_gain",
-           "scaled", "simulate", "spans"]
+__all__ = ["Cancelled", "ContinuousController", "Controller", "LQR", "MODES", "MPC", "Plan",
+           "SampledController", "SimResult", "THESIS_MPC", "bryson", "check_weights", "diagonal",
+           "lqr_gain", "rk4_linearize", "scaled", "simulate", "spans", "thesis_mpc", "zoh_affine"]

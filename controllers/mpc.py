@@ -243,6 +243,25 @@ class MPC:
                  soften_on_infeasible: bool = True,
                  solver_settings: Mapping[str, Any] | None = None,
                  sqp_max_iter: int = SQP_MAX_ITER, sqp_tol: float = SQP_TOL) -> None:
+        self.model = model
+        self.design = model.design
+        self.n, self.k = model.n_states, model.n_inputs
+        self._set_horizons(mode, Np, Nc, Ts, sqp_max_iter, sqp_tol)
+        self.terminal = bool(terminal)
+        self.soften_on_infeasible = bool(soften_on_infeasible)
+        self._set_trim(u_e)
+        self._set_weights(output_weights, input_weights, input_rate_weights, weighting, scale,
+                          slack_weight)
+        y_lo, y_hi = self._set_bounds(u_min, u_max, du_min, du_max, y_min, y_max, soft)
+        P_N = self._set_hover_model()
+        self._build_qp(P_N, y_lo, y_hi, x_ref, u_target)
+        self._set_solver_settings(solver_settings)
+        self.reset()
+
+    # -- construction, step by step ----------------------------------------------------------
+    def _set_horizons(self, mode: str, Np: int, Nc: int, Ts: float, sqp_max_iter: int,
+                      sqp_tol: float) -> None:
+        """Mode, horizons Np ≥ Nc ≥ 1 (samples), sample time (s), NMPC iteration limits."""
         if mode not in MODES:
             raise ConfigError("mpc.mode", f"unknown mode {mode!r}; allowed: {', '.join(MODES)}")
         if not (isinstance(Np, (int, np.integer)) and isinstance(Nc, (int, np.integer))
@@ -258,27 +277,27 @@ class MPC:
         if isinstance(sqp_tol, bool) or not (isinstance(sqp_tol, (int, float))
                                              and math.isfinite(sqp_tol) and sqp_tol > 0):
             raise ConfigError("mpc.sqp_tol", f"must be a number > 0, got {sqp_tol!r}")
-        self.sqp_max_iter, self.sqp_tol = int(sqp_max_iter), float(sqp_tol)
-        self.model = model
-        self.design = model.design
         self.mode = mode
         self.Np, self.Nc = int(Np), int(Nc)
         self.sample_time = float(Ts)
-        self.terminal = bool(terminal)
-        self.soften_on_infeasible = bool(soften_on_infeasible)
-        states, inputs = model.state_names, model.input_names
-        n, k = len(states), len(inputs)
-        self.n, self.k = n, k
+        self.sqp_max_iter, self.sqp_tol = int(sqp_max_iter), float(sqp_tol)
 
-        x_e, u_e_plant = model.hover()
+    def _set_trim(self, u_e: Sequence[float] | None) -> None:
+        """Hover (x_e, u_e) of the plant, and how far the design model's trim is from it."""
+        x_e, u_e_plant = self.model.hover()
         self.x_e = np.asarray(x_e, float)
-        self.u_e = _vector(u_e_plant if u_e is None else u_e, inputs, "mpc.u_e")
-        u_e_design = np.asarray(self.design.hover()[1], float)
+        self.u_e = _vector(u_e_plant if u_e is None else u_e, self.model.input_names, "mpc.u_e")
+        self._u_e_design = np.asarray(self.design.hover()[1], float)
         # A-MPC evaluates the design model this far from the real input, so that its
         # hover coincides with the plant's trim (zero when design model = plant).
-        self._trim_offset = u_e_design - self.u_e
+        self._trim_offset = self._u_e_design - self.u_e
         self._offset = bool(np.any(self._trim_offset != 0.0))
 
+    def _set_weights(self, output_weights, input_weights, input_rate_weights, weighting: str,
+                     scale, slack_weight: float) -> None:
+        """The cost's diagonals Qy (n,), Ru (k,), Rdu (k,) on SI variables (thesis-notes R1)
+        and the soft bounds' ρ (R3)."""
+        states, inputs = self.model.state_names, self.model.input_names
         w_y = _vector(output_weights, states, "mpc.output_weights", nonneg=True)
         w_u = _vector(input_weights, inputs, "mpc.input_weights", nonneg=True)
         w_du = _vector(input_rate_weights, inputs, "mpc.input_rate_weights", nonneg=True)
@@ -292,7 +311,7 @@ class MPC:
             if scale is not None:
                 raise ConfigError("mpc.scale", "scale factors apply only with weighting = "
                                   "'scaled' (with 'si' the weights are the cost's diagonals)")
-            S_x, S_u = np.ones(n), np.ones(k)
+            S_x, S_u = np.ones(self.n), np.ones(self.k)
             self.Qy, self.Ru, self.Rdu = w_y.copy(), w_u.copy(), w_du.copy()
         else:
             if scale is None:
@@ -318,6 +337,11 @@ class MPC:
             raise ConfigError("mpc.slack_weight", f"must be a number > 0, got {slack_weight!r}")
         self.slack_weight = float(slack_weight)
 
+    def _set_bounds(self, u_min, u_max, du_min, du_max, y_min, y_max, soft
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """Input and input-rate bounds (hard), the bounded states and which are soft;
+        returns the state bounds (n,) (±inf: unbounded)."""
+        states, inputs, k = self.model.state_names, self.model.input_names, self.k
         self.u_min = _vector(u_min, inputs, "mpc.u_min", allow_inf=True)
         self.u_max = _vector(u_max, inputs, "mpc.u_max", allow_inf=True)
         if np.any(self.u_min > self.u_max):
@@ -333,57 +357,65 @@ class MPC:
         y_hi = _vector(y_max, states, "mpc.y_max", allow_inf=True)
         if np.any(y_lo > y_hi):
             raise ConfigError("mpc.y_min", "must be ≤ y_max for every state")
-        bounded = tuple(int(i) for i in np.nonzero(np.isfinite(y_lo) | np.isfinite(y_hi))[0])
-        rate_inputs = tuple(int(i) for i in
-                            np.nonzero(np.isfinite(self.du_min) | np.isfinite(self.du_max))[0])
-        self.bounded = bounded
-        self._bounded_names = tuple(states[i] for i in bounded)
+        self.bounded = tuple(int(i) for i in
+                             np.nonzero(np.isfinite(y_lo) | np.isfinite(y_hi))[0])
+        self._rate_inputs = tuple(int(i) for i in np.nonzero(
+            np.isfinite(self.du_min) | np.isfinite(self.du_max))[0])
+        self._bounded_names = tuple(states[i] for i in self.bounded)
         self._soft = self._soft_mask(soft)
+        return y_lo, y_hi
 
-        # Hover model of the design vehicle, placed at the plant trim (see module doc).
-        A_h, B_h = self.design.linearize(self.x_e, u_e_design)
-        Ad_h, Bd_h, _ = zoh_affine(A_h, B_h, np.zeros(n), self.sample_time)
+    def _set_hover_model(self) -> np.ndarray | None:
+        """The design vehicle's hover model, ZOH at Ts and placed at the plant trim (module
+        doc); the LQR fallback gain; returns the terminal weight P_N (DARE, (4.37)) or None."""
+        A_h, B_h = self.design.linearize(self.x_e, self._u_e_design)
+        Ad_h, Bd_h, _ = zoh_affine(A_h, B_h, np.zeros(self.n), self.sample_time)
         self._hover = (Ad_h, Bd_h, self.x_e - Ad_h @ self.x_e - Bd_h @ self.u_e)
-        if mode == "mpc":
-            Ad_mask, Bd_mask = Ad_h != 0.0, Bd_h != 0.0
-        else:
-            Ad_mask, Bd_mask = self._structural_masks()
-        P_N = None
-        if self.terminal:
-            P_N = solve_discrete_are(Ad_h, Bd_h, np.diag(self.Qy), np.diag(self.Ru))
-        try:  # the last-resort fallback: continuous LQR with the MPC's weights (thesis-notes §12.1)
+        try:  # the last-resort fallback: continuous LQR with the MPC's weights (§12.1)
             self._K = lqr_gain(A_h, B_h, np.diag(self.Qy), np.diag(self.Ru))
         except ConfigError:
             self._K = None
+        if not self.terminal:
+            return None
+        return solve_discrete_are(Ad_h, Bd_h, np.diag(self.Qy), np.diag(self.Ru))
 
-        self.layout = Layout(n, k, self.Np, self.Nc, bounded, rate_inputs)
-        self.qp = HorizonQP(self.layout, Qy=self.Qy, Ru=self.Ru, Rdu=self.Rdu, P_N=P_N,
-                            slack_weight=self.slack_weight, Ad_mask=Ad_mask, Bd_mask=Bd_mask,
-                            Ad=Ad_h, Bd=Bd_h)
-        qp = self.qp
+    def _build_qp(self, P_N: np.ndarray | None, y_lo: np.ndarray, y_hi: np.ndarray,
+                  x_ref, u_target) -> None:
+        """The horizon QP (controllers.qp) with its sparsity fixed for every model the mode
+        can write, filled with the hover model, bounds, reference and input target."""
+        Ad_h, Bd_h, _ = self._hover
+        if self.mode == "mpc":
+            Ad_mask, Bd_mask = Ad_h != 0.0, Bd_h != 0.0
+        else:
+            Ad_mask, Bd_mask = self._structural_masks()
+        self.layout = Layout(self.n, self.k, self.Np, self.Nc, self.bounded, self._rate_inputs)
+        self.qp = qp = HorizonQP(self.layout, Qy=self.Qy, Ru=self.Ru, Rdu=self.Rdu, P_N=P_N,
+                                 slack_weight=self.slack_weight, Ad_mask=Ad_mask,
+                                 Bd_mask=Bd_mask, Ad=Ad_h, Bd=Bd_h)
+        rate, bounded = list(self._rate_inputs), list(self.bounded)
         qp.set_input_bounds(self.u_min, self.u_max)
-        qp.set_rate_bounds(self.du_min[list(rate_inputs)], self.du_max[list(rate_inputs)])
-        qp.set_state_bounds(y_lo[list(bounded)], y_hi[list(bounded)])
+        qp.set_rate_bounds(self.du_min[rate], self.du_max[rate])
+        qp.set_state_bounds(y_lo[bounded], y_hi[bounded])
         self._apply_caps()
         qp.set_input_target(self.u_e if u_target is None
-                            else _vector(u_target, inputs, "mpc.u_target"))
+                            else _vector(u_target, self.model.input_names, "mpc.u_target"))
         qp.set_reference(self._reference(x_ref))
         qp.set_dynamics(*self._hover)
         qp.set_initial_state(self.x_e)
         qp.set_previous_input(self.u_e)
 
+    def _set_solver_settings(self, solver_settings: Mapping[str, Any] | None) -> None:
+        """OSQP settings for warm-started and cold solves (the cold ones never looser)."""
         settings = dict(OSQP_SETTINGS, time_limit=10.0 * self.sample_time)
         settings.update(solver_settings or {})
         self.solver_settings = settings
         cold = dict(COLD_START_SETTINGS, time_limit=20.0 * self.sample_time)
-        # never looser than what the caller asked for
         for key in ("eps_abs", "eps_rel"):
             cold[key] = min(cold[key], settings[key])
         cold["max_iter"] = max(cold["max_iter"], settings["max_iter"])
         cold["time_limit"] = max(cold["time_limit"], settings["time_limit"])
         self._cold_settings = cold
         self._warm_settings = {key: settings[key] for key in cold}
-        self.reset()
 
     # -- configuration helpers -----------------------------------------------------------
     def _soft_mask(self, soft: str | Iterable[str]) -> np.ndarray:

@@ -1,10 +1,9 @@
 """Closing the loop: a controller driving a plant over a time span.
 
-The controller protocol is small so that LQR, MPC and the planner's tracker all fit:
-
-* ``sample_time``: seconds between control updates, or None for a continuous law;
-* ``law(x) -> u`` (numpy) for a continuous law, ``step(t, x) -> u`` for a sampled one;
-* ``stats() -> dict``: anything worth recording (solver figures, fallbacks).
+The controller protocols are small so that LQR, MPC and the planner's tracker all fit: a
+:class:`SampledController` has ``sample_time`` (s) and ``step(t, x) -> u``, a
+:class:`ContinuousController` has ``sample_time = None`` and ``law(x) -> u``; both have
+``stats()``.
 """
 
 from __future__ import annotations
@@ -14,11 +13,46 @@ import threading
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
 from models.plant import Divergence, IntegratorFailure, Plant, divergence_reason
+
+
+@runtime_checkable
+class SampledController(Protocol):
+    """A controller that decides every ``sample_time`` seconds; its input is held (ZOH)."""
+
+    sample_time: float
+
+    def step(self, t: float, x: np.ndarray) -> np.ndarray:
+        """The input (k,) to apply from time t (s) on, for the measured state x (n,), SI."""
+        ...
+
+    def stats(self) -> dict[str, Any]:
+        """The controller's own record of the run (solver times, fallbacks, …)."""
+        ...
+
+
+@runtime_checkable
+class ContinuousController(Protocol):
+    """A law that acts continuously (the thesis' Simulink LQR loops); ``sample_time`` None."""
+
+    sample_time: None
+
+    def law(self, x: np.ndarray) -> np.ndarray:
+        """The input (k,) for state x (n,), SI."""
+        ...
+
+    def stats(self) -> dict[str, Any]:
+        """The controller's own record of the run."""
+        ...
+
+
+Controller = SampledController | ContinuousController
+"""What :func:`simulate` drives: :class:`~controllers.LQR`, :class:`~controllers.MPC`, the
+planner's tracker or anything else with these few members."""
 
 
 RK4_STEP = 0.005
@@ -71,7 +105,7 @@ def _checker(plant: Plant, cancel: threading.Event | None,
     return check
 
 
-def simulate(plant: Plant, controller, x0: np.ndarray, duration: float, *,
+def simulate(plant: Plant, controller: Controller, x0: np.ndarray, duration: float, *,
              output_dt: float = 0.01, cancel: threading.Event | None = None,
              progress: Callable[[float], None] | None = None) -> SimResult:
     """Run ``controller`` on ``plant`` from ``x0`` for ``duration`` seconds.

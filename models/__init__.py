@@ -14,6 +14,7 @@ from .discretize import DiscreteModel, zoh
 from .errors import ConfigError, did_you_mean, reject_unknown, whole_number
 from .model import Model, build
 from .parameters import G, PRESETS, TABLE_4_1, TS
+from .plant import Plant
 from .spec import ModelSpec
 
 SPECS: dict[str, ModelSpec] = {
@@ -46,5 +47,5 @@ def get(name: str, preset: str = "thesis", **overrides: float) -> Model:
 
 
 __all__ = ["ConfigError", "CONVENTIONAL_OF", "DiscreteModel", "G", "Model", "ModelSpec",
-           "NAMES", "PRESETS", "SPECS", "TABLE_4_1", "TS", "did_you_mean", "get",
+           "NAMES", "PRESETS", "Plant", "SPECS", "TABLE_4_1", "TS", "did_you_mean", "get",
            "reject_unknown", "whole_number", "zoh"]
