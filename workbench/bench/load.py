@@ -386,7 +386,10 @@ def _paced(sessions: list[LoadSession], window_s: float, period_s: float = 1.0) 
 
 
 def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
-    """Load the server with 8 websocket sessions; returns flat ``name: number`` pairs."""
+    """Load the server with 8 websocket sessions; returns flat ``name: number`` pairs.
+
+    Phases: connect the sessions, a closed loop of re-runs (latency, CPU, memory at two
+    marks), a paced phase (one change per second per session), crosstalk and misses."""
     say = log or (lambda _: None)
     first, target = (50, 300) if quick else (100, 1000)
     time_cap, paced_s = (150.0, 6.0) if quick else (400.0, 15.0)
@@ -403,80 +406,116 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
     server = ServerProcess()
     sessions: list[LoadSession] = []
     try:
-        out["load_rss_mib_idle"] = server.total_rss_mib()
-        t0 = time.perf_counter()
-        for i in range(SESSIONS):
-            sessions.append(LoadSession(i, server.url, values[i], owners))
-        for s in sessions:
-            s.ready()
-        out["load_connect_s"] = time.perf_counter() - t0
-        out["load_rss_mib_connected"] = server.total_rss_mib()
-        say(f"{SESSIONS} sessions connected in {out['load_connect_s']:.1f} s; server + workers RSS "
-            f"{out['load_rss_mib_idle']:.0f} MiB idle, "
-            f"{out['load_rss_mib_connected']:.0f} MiB with {SESSIONS} sessions")
-
-        say(f"closed loop: each session sets Q·{WEIGHT} (LQR, {MODEL}, 10 s) and waits for "
-            "that result before the next change")
-        cpu0, client0, work0 = server.cpu_s(), time.process_time(), server.children_cpu_s()
-        readings, elapsed = _closed_loop(sessions, server, (first, target), time_cap, say)
-        cpu, client_cpu = server.cpu_s() - cpu0, time.process_time() - client0
-        workers_cpu = server.children_cpu_s() - work0
-        lat = [v for s in sessions for v in s.latencies_ms]
-        reruns = len(lat)
-        out.update({
-            "load_latency_ms_p50": _percentile(lat, 50),
-            "load_latency_ms_p95": _percentile(lat, 95),
-            "load_latency_ms_max": max(lat) if lat else float("inf"),
-            "load_reruns": float(reruns),
-            "load_reruns_per_s": reruns / elapsed if elapsed > 0 else 0.0,
-            "load_server_cpu_ms_per_rerun": cpu / reruns * 1e3 if reruns else float("nan"),
-            "load_client_cpu_ms_per_rerun": client_cpu / reruns * 1e3 if reruns else float("nan"),
-            "load_workers_cpu_ms_per_rerun": (workers_cpu / reruns * 1e3 if reruns
-                                              else float("nan")),
-            f"load_rss_mib_{first}": readings[first],
-            f"load_rss_mib_{target}": readings[target],
-            "memory_growth_ratio": readings[target] / readings[first],
-        })
-        out["load_rss_mib_children"] = server.children_rss_mib()
-        p95 = out["load_latency_ms_p95"]
-        say(f"  {reruns} re-runs in {elapsed:.1f} s ({out['load_reruns_per_s']:.1f}/s); CPU per "
-            f"re-run: server {out['load_server_cpu_ms_per_rerun']:.0f} ms + its engine workers "
-            f"{out['load_workers_cpu_ms_per_rerun']:.0f} ms, the 8 clients "
-            f"{out['load_client_cpu_ms_per_rerun']:.0f} ms")
-        say(f"  latency change → own result: p50 {out['load_latency_ms_p50']:.0f} ms, p95 "
-            f"{p95:.0f} ms (goal p95 ≤ {GOAL_P95_MS:.0f} ms: "
-            f"{'met' if p95 <= GOAL_P95_MS else 'MISSED'}), max "
-            f"{out['load_latency_ms_max']:.0f} ms")
-
-        paced = _paced(sessions, paced_s)
-        out["load_paced_latency_ms_p50"] = _percentile(paced, 50)
-        out["load_paced_latency_ms_p95"] = pp95 = _percentile(paced, 95)
-        say(f"paced: each session one change a second (staggered), {paced_s:g} s: "
-            f"{len(paced)} re-runs, p50 {out['load_paced_latency_ms_p50']:.0f} ms, p95 "
-            f"{pp95:.0f} ms (goal p95 ≤ {GOAL_P95_MS:.0f} ms: "
-            f"{'met' if pp95 <= GOAL_P95_MS else 'MISSED'})")
-
-        out["load_crosstalk"] = float(sum(s.crosstalk for s in sessions))
-        out["load_missed"] = float(sum(s.missed for s in sessions))
-        say(f"crosstalk: {out['load_crosstalk']:.0f} results carried another session's "
-            f"weights (must be 0); missed (no result in 30 s): {out['load_missed']:.0f}; "
-            f"{sum(s.unattributed for s in sessions)} first results (default weights)")
-        say(f"memory (server + workers): RSS {readings[first]:.0f} MiB after {first} re-runs, "
-            f"{readings[target]:.0f} MiB after {target}: growth ratio "
-            f"{out['memory_growth_ratio']:.3f} (promise ≤ 1.10: "
-            + ("not measured" if not math.isfinite(out["memory_growth_ratio"]) else
-               "kept" if out["memory_growth_ratio"] <= 1.10 else "MISSED") + ")")
-        say(f"  of which the server's child processes (engine workers, forkserver): RSS "
-            f"{out['load_rss_mib_children']:.0f} MiB after the closed loop")
+        _connect(server, sessions, values, owners, out, say)
+        readings = _closed_loop_phase(server, sessions, (first, target), time_cap, out, say)
+        _paced_phase(sessions, paced_s, out, say)
+        _attribution(sessions, out, say)
+        _memory_report(server, readings, (first, target), out, say)
     finally:
-        for s in sessions:
-            with contextlib.suppress(Exception):
-                s.close()
-        if sessions and server.proc.poll() is None:
-            time.sleep(1.0)
-            with contextlib.suppress(Exception):
-                out["load_rss_mib_after_disconnect"] = server.total_rss_mib()
-                say(f"server + workers RSS {out['load_rss_mib_after_disconnect']:.0f} MiB "
-                    "after all clients disconnected")
-        server.stop()
+        _disconnect(server, sessions, out, say)
     return out
+
+
+def _connect(server: "ServerProcess", sessions: list, values, owners, out: dict, say) -> None:
+    """Connect the sessions; server + workers memory idle and connected."""
+    out["load_rss_mib_idle"] = server.total_rss_mib()
+    t0 = time.perf_counter()
+    for i in range(SESSIONS):
+        sessions.append(LoadSession(i, server.url, values[i], owners))
+    for s in sessions:
+        s.ready()
+    out["load_connect_s"] = time.perf_counter() - t0
+    out["load_rss_mib_connected"] = server.total_rss_mib()
+    say(f"{SESSIONS} sessions connected in {out['load_connect_s']:.1f} s; server + workers RSS "
+        f"{out['load_rss_mib_idle']:.0f} MiB idle, "
+        f"{out['load_rss_mib_connected']:.0f} MiB with {SESSIONS} sessions")
+
+
+def _closed_loop_phase(server: "ServerProcess", sessions: list, marks: tuple[int, int],
+                       time_cap: float, out: dict, say) -> dict[int, float]:
+    """Each session changes its weight and waits for its own result, again and again:
+    latency, throughput, CPU per re-run; returns the memory readings at the two marks."""
+    first, target = marks
+    say(f"closed loop: each session sets Q·{WEIGHT} (LQR, {MODEL}, 10 s) and waits for "
+        "that result before the next change")
+    cpu0, client0, work0 = server.cpu_s(), time.process_time(), server.children_cpu_s()
+    readings, elapsed = _closed_loop(sessions, server, marks, time_cap, say)
+    cpu, client_cpu = server.cpu_s() - cpu0, time.process_time() - client0
+    workers_cpu = server.children_cpu_s() - work0
+    lat = [v for s in sessions for v in s.latencies_ms]
+    reruns = len(lat)
+
+    def per_rerun(seconds: float) -> float:
+        return seconds / reruns * 1e3 if reruns else float("nan")
+
+    out.update({
+        "load_latency_ms_p50": _percentile(lat, 50),
+        "load_latency_ms_p95": _percentile(lat, 95),
+        "load_latency_ms_max": max(lat) if lat else float("inf"),
+        "load_reruns": float(reruns),
+        "load_reruns_per_s": reruns / elapsed if elapsed > 0 else 0.0,
+        "load_server_cpu_ms_per_rerun": per_rerun(cpu),
+        "load_client_cpu_ms_per_rerun": per_rerun(client_cpu),
+        "load_workers_cpu_ms_per_rerun": per_rerun(workers_cpu),
+        f"load_rss_mib_{first}": readings[first],
+        f"load_rss_mib_{target}": readings[target],
+        "memory_growth_ratio": readings[target] / readings[first],
+    })
+    out["load_rss_mib_children"] = server.children_rss_mib()
+    p95 = out["load_latency_ms_p95"]
+    say(f"  {reruns} re-runs in {elapsed:.1f} s ({out['load_reruns_per_s']:.1f}/s); CPU per "
+        f"re-run: server {out['load_server_cpu_ms_per_rerun']:.0f} ms + its engine workers "
+        f"{out['load_workers_cpu_ms_per_rerun']:.0f} ms, the 8 clients "
+        f"{out['load_client_cpu_ms_per_rerun']:.0f} ms")
+    say(f"  latency change → own result: p50 {out['load_latency_ms_p50']:.0f} ms, p95 "
+        f"{p95:.0f} ms (goal p95 ≤ {GOAL_P95_MS:.0f} ms: "
+        f"{'met' if p95 <= GOAL_P95_MS else 'MISSED'}), max "
+        f"{out['load_latency_ms_max']:.0f} ms")
+    return readings
+
+
+def _paced_phase(sessions: list, paced_s: float, out: dict, say) -> None:
+    """One change a second per session (staggered): the latency a person would see."""
+    paced = _paced(sessions, paced_s)
+    out["load_paced_latency_ms_p50"] = _percentile(paced, 50)
+    out["load_paced_latency_ms_p95"] = pp95 = _percentile(paced, 95)
+    say(f"paced: each session one change a second (staggered), {paced_s:g} s: "
+        f"{len(paced)} re-runs, p50 {out['load_paced_latency_ms_p50']:.0f} ms, p95 "
+        f"{pp95:.0f} ms (goal p95 ≤ {GOAL_P95_MS:.0f} ms: "
+        f"{'met' if pp95 <= GOAL_P95_MS else 'MISSED'})")
+
+
+def _attribution(sessions: list, out: dict, say) -> None:
+    """Crosstalk (a result with another session's weights) and misses."""
+    out["load_crosstalk"] = float(sum(s.crosstalk for s in sessions))
+    out["load_missed"] = float(sum(s.missed for s in sessions))
+    say(f"crosstalk: {out['load_crosstalk']:.0f} results carried another session's "
+        f"weights (must be 0); missed (no result in 30 s): {out['load_missed']:.0f}; "
+        f"{sum(s.unattributed for s in sessions)} first results (default weights)")
+
+
+def _memory_report(server: "ServerProcess", readings: dict[int, float],
+                   marks: tuple[int, int], out: dict, say) -> None:
+    first, target = marks
+    ratio = out["memory_growth_ratio"]
+    verdict = ("not measured" if not math.isfinite(ratio) else
+               "kept" if ratio <= 1.10 else "MISSED")
+    say(f"memory (server + workers): RSS {readings[first]:.0f} MiB after {first} re-runs, "
+        f"{readings[target]:.0f} MiB after {target}: growth ratio {ratio:.3f} "
+        f"(promise ≤ 1.10: {verdict})")
+    say(f"  of which the server's child processes (engine workers, forkserver): RSS "
+        f"{out['load_rss_mib_children']:.0f} MiB after the closed loop")
+
+
+def _disconnect(server: "ServerProcess", sessions: list, out: dict, say) -> None:
+    """Close every session, read the memory once they are gone, stop the server."""
+    for s in sessions:
+        with contextlib.suppress(Exception):
+            s.close()
+    if sessions and server.proc.poll() is None:
+        time.sleep(1.0)
+        with contextlib.suppress(Exception):
+            out["load_rss_mib_after_disconnect"] = server.total_rss_mib()
+            say(f"server + workers RSS {out['load_rss_mib_after_disconnect']:.0f} MiB "
+                "after all clients disconnected")
+    server.stop()
