@@ -54,6 +54,8 @@ GOALS: dict[str, float] = {
     "ampc_bound_excess_deg.quadrotor_appendage": 0.5,
     "ampc_thrust_tv_n.birotor_appendage": 30.0,
     "ampc_thrust_tv_n.quadrotor_appendage": 30.0,
+    "ampc_first_move_gap_vs_cvxpy_n.birotor_appendage": 0.1,  # the same QP, solved by cvxpy
+    "ampc_first_move_gap_vs_cvxpy_n.quadrotor_appendage": 0.1,
     "nmpc_step_ms_median.birotor_appendage": 5.0,
     "nmpc_cost_gap_vs_ipopt.birotor_appendage": 0.01,
 }

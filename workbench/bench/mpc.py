@@ -126,8 +126,9 @@ def _cvxpy_problem(ctrl: MPC, cp: Any, Ad, Bd, dd, b0, u_prev):
 
 def _osqp_kwargs(ctrl: MPC) -> dict[str, Any]:
     s = ctrl.solver_settings
+    # SCIPY: the expressions here have no CPP canonicalization (cvxpy would warn and fall back).
     return {"eps_abs": s["eps_abs"], "eps_rel": s["eps_rel"], "max_iter": s["max_iter"],
-            "polish": False, "verbose": False}
+            "polish": False, "verbose": False, "canon_backend": "SCIPY"}
 
 
 def cvxpy_rebuild(ctrl: MPC, xs: np.ndarray, us: np.ndarray, steps: int
@@ -229,8 +230,8 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
         for A-MPC also ``ampc_speedup_vs_cvxpy_dpp`` (the headline: cvxpy with Parameters,
         built once), ``ampc_speedup_vs_baseline`` (cvxpy rebuilt every step),
         ``ampc_first_move_gap_vs_cvxpy_n`` (largest |first move − cvxpy's| over the replayed
-        steps, N or N·m; both solve the same QP with OSQP at eps 1e-4, so up to ≈0.05 is
-        the two solvers' tolerance), ``ampc_run10s_s`` (wall time of the 10 s run,
+        steps, N or N·m; both solve the same QP with OSQP at eps 1e-4 on differently
+        scaled data: up to ≈0.1 is the two solvers' tolerance), ``ampc_run10s_s`` (wall time of the 10 s run,
         plant included). Keys end in ``.<model>``; NaN where cvxpy is missing.
     """
     model = models.get(model_name, preset)
