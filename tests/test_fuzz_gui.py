@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 import models
 from models import ConfigError
-from workbench import Scenario
+from workbench import Scenario, results
 from workbench.gui import settings as gs
 from workbench.gui.settings import Settings
 
@@ -224,7 +224,7 @@ def import_files(draw):
                                     "controller", "dur"]))
         scn[key] = draw(JUNK)
         return "bare.json", json.dumps(scn, allow_nan=True)
-    data = {"format": gs.EXPORT_FORMAT, "scenario": {"model": "birotor", "duration": 1.0},
+    data = {"format": results.EXPORT_FORMAT, "scenario": {"model": "birotor", "duration": 1.0},
             "view": {"compare": False, "signals": None, "speed": 1.0},
             "planner": {"map": "thesis", "seed": 0, "start": None, "goal": None, "runs": 2,
                         "angles_deg": [0.0, 30.0]}}
@@ -283,7 +283,7 @@ def test_oversize_and_binary_uploads_are_refused(fuzz, session):
     good = json.dumps({"model": "birotor", "duration": 1.0}).encode()
     with fuzz.case():
         before = session.settings.to_dict()
-        big = good[:-1] + b', "description": "' + b"x" * gs.MAX_IMPORT_BYTES + b'"}'
+        big = good[:-1] + b', "description": "' + b"x" * results.MAX_DOCUMENT_BYTES + b'"}'
         for name, content, expect in [
                 ("big.json", big, "MiB"),
                 ("bin.json", b"\x89PNG\r\n\x1a\n\x00\x00" + bytes(range(256)), "not UTF-8"),

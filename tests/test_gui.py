@@ -23,7 +23,7 @@ viser = pytest.importorskip("viser")
 from workbench import cli, engine  # noqa: E402
 from workbench.gui import scene as gs  # noqa: E402
 from workbench.gui.app import WorkbenchApp  # noqa: E402
-from workbench.gui.session import Worker  # noqa: E402
+from workbench.gui.worker import Worker  # noqa: E402
 from workbench.gui.settings import LOG_MIN, Settings, transfer  # noqa: E402
 
 import models  # noqa: E402
@@ -102,6 +102,45 @@ def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
     assert any("not kept" in name for name in labels)
     exported = json.loads(session.export_json())
     assert exported["result"]["status"] == "ok"  # export holds the good run
+
+
+def test_bounds_exceeded_are_said_and_tabled_while_the_run_stays_ok(session):
+    # The thesis' first-approach weights (θ2, θ̇2 unweighted, τ at 0.01) fly from 5°, but
+    # swing the appendage past its joint range and ask more than its ±5 N·m (issue 14).
+    for handle, value in ((session.panels.q["theta2"], LOG_MIN),
+                          (session.panels.q["theta2_dot"], LOG_MIN),
+                          (session.panels.r["tau"], -2.0)):
+        handle.value = value
+        assert session.wait_idle(30)
+    r = session.result
+    assert r.status == "ok" and r.Q[3, 3] == 0.0 and r.R[2, 2] == pytest.approx(0.01)
+    over = engine.exceeded(r)
+    assert [o.split()[0] for o in over] == ["theta2", "tau"], over
+    assert session.message.startswith(f"{r.model.title}, lqr: ok (")
+    assert session.message.endswith(f"; bounds exceeded: {', '.join(over)}")
+    assert session.messages[-1][0] == "warning"
+    assert session.panels.status.content.startswith("**warning:** ")
+    # the metrics: the excess beyond its bound per bounded state, and per bounded input
+    md = session.panels.metrics.content
+    assert "| beyond bound |" in md.splitlines()[2]
+    row = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
+    assert row["theta2"].endswith(f"| **{math.degrees(r.violations['theta2']):.3g}°** |")
+    assert row["theta1"].endswith("| 0 |")  # bounded, within its bound
+    session.panels.signal_boxes["x_dot"].value = True  # plot a rate: it has no bound
+    assert session.wait_idle(30)
+    assert "| x_dot |" in session.panels.metrics.content
+    assert session.panels.metrics.content.split("| x_dot |")[1].split("\n")[0].endswith("| — |")
+    assert f"inputs beyond bounds (N, N·m): F1 0, F2 0, tau **{r.violations['tau']:.3g}**" in md
+    assert "thrust total variation" in md
+
+    session.panels.reset.value = True  # the browser's defaults fly within the bounds
+    assert session.wait_idle(30)
+    assert session.result is not r and not engine.exceeded(session.result)
+    assert "bounds exceeded" not in session.message and session.messages[-1][0] == "info"
+    md = session.panels.metrics.content
+    assert "inputs beyond bounds (N, N·m): F1 0, F2 0, tau 0" in md
+    rows = [line for line in md.splitlines() if line.startswith("| ") and "state" not in line]
+    assert rows and all(line.endswith(("| 0 |", "| — |")) for line in rows), rows
 
 
 def test_a_failed_run_after_a_model_switch_shows_the_new_vehicle_alone(server, monkeypatch):

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .scene import CAMERAS
-from .session import Session
+from .session import SETTINGS_KEY, Session
 from .settings import Settings
 
 TOKEN_KEY = "workbench.token"
-SETTINGS_KEY = "workbench.settings"
+"""The browser's localStorage key of its session token."""
 
 
 @dataclass
@@ -41,8 +41,7 @@ class SessionStore:
         self._lock = threading.Lock()
 
     def save(self, token: str, session: Session) -> None:
-        with session.lock:
-            saved = Saved(copy.deepcopy(session.settings), session.result, session.partner)
+        saved = Saved(*session.saved_state())
         with self._lock:
             self._saved[token] = saved
             self._saved.move_to_end(token)

@@ -1,6 +1,10 @@
 """What one browser has set: a scenario (the engine's own plain-data form) plus view and
 planner options. Pure data and checks, no viser: the panels write here, the session runs
-what is here, export writes it out.
+what is here, export writes it out (:mod:`workbench.results`: the document format).
+
+Defaults come from the engine (:mod:`workbench.defaults`: weights, horizons; Bryson's rule
+through :func:`workbench.engine.weights`); the shared checks from :mod:`models` (unknown
+keys with a suggestion, whole numbers) and the planner (a map is a shipped name).
 
 Every setter clips a value outside its control's range and returns the warning to show
 (naming the field and the allowed range); a value that is not a number raises
@@ -10,24 +14,22 @@ Every setter clips a value outside its control's range and returns the warning t
 from __future__ import annotations
 
 import copy
-import difflib
-import json
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import models
-from models import ConfigError
+from models import ConfigError, reject_unknown, whole_number
 
-from .. import defaults
+from .. import defaults, engine, results
+from ..defaults import MPC_CONTROLLERS
 from ..scenario import CONTROLLERS, Scenario
 
 CONTROLLER_LABELS: dict[str, str] = {
     "LQR": "lqr", "constrained LQR": "clqr", "MPC": "mpc", "A-MPC": "ampc",
     "A-MPC (LTV)": "ampc_ltv", "NMPC": "nmpc",
 }
-"""Dropdown label → scenario ``controller``."""
-MPC_CONTROLLERS = CONTROLLERS[2:]
+"""Dropdown label → scenario ``controller`` (every controller the engine has)."""
 assert set(CONTROLLER_LABELS.values()) == set(CONTROLLERS)
 
 LOG_MIN, LOG_MAX, LOG_STEP = -4.0, 3.0, 0.1
@@ -36,14 +38,8 @@ LOG_MIN, LOG_MAX, LOG_STEP = -4.0, 3.0, 0.1
 BODY_ANGLE = {"birotor": "theta1", "birotor_appendage": "theta1", "quadrotor": "theta",
               "quadrotor_appendage": "theta"}
 """The body angle a new session starts tilted in (the thesis' test cases)."""
-
-EXPORT_FORMAT = "appendage-workbench/session-1"
-
-MAX_IMPORT_BYTES = 1 << 20
-"""Largest file the Import button accepts (1 MiB; an export of a 60 s run is ≈ 0.3 MiB)."""
-MAX_NAME_CHARS = 200
-"""An uploaded file's name is shown in messages only, cut to this length."""
-IMPORT_SUFFIXES = (".json", ".toml")
+HOVER_ANGLE = {"theta2": 90.0}
+"""Hover values (deg) of angles that are not 0 at hover: the rod hangs down at 90°."""
 
 
 @dataclass(frozen=True)
@@ -103,54 +99,20 @@ def check_number(field_name: str, value: Any, rng: FieldRange) -> tuple[float, s
     return v, None
 
 
-def read_upload(name: Any, content: Any) -> tuple[str, str]:
-    """(file name, text) of an uploaded file, checked before anything parses it.
+def shipped_map(name: Any) -> Any:
+    """The shipped map a browser chose, by its name only (never a path): the planner's
+    :func:`planner.maps.load_shipped_map`, its errors named ``planner.map``."""
+    from planner.maps import load_shipped_map
 
-    The name is only shown and tells JSON from TOML (it is never a path); the content must
-    be at most :data:`MAX_IMPORT_BYTES` of UTF-8 text, and JSON must parse.
-
-    Raises
-    ------
-    ConfigError
-        Field ``file``: too large, not UTF-8 text, not valid JSON, nested too deeply.
-    """
-    shown = str(name or "settings.json").replace("\\", "/").rsplit("/", 1)[-1]
-    shown = "".join(c for c in shown if c.isprintable())[:MAX_NAME_CHARS] or "settings.json"
-    if not shown.lower().endswith(IMPORT_SUFFIXES):
-        raise ConfigError("file", f"{shown!r}: import takes a .json (exported settings or "
-                          "result) or .toml (scenario) file")
-    if not isinstance(content, (bytes, bytearray)):
-        raise ConfigError("file", f"{shown}: no file content received")
-    if len(content) > MAX_IMPORT_BYTES:
-        raise ConfigError("file", f"{shown} is {len(content) / 2**20:.1f} MiB; at most "
-                          f"{MAX_IMPORT_BYTES / 2**20:g} MiB can be imported")
     try:
-        text = bytes(content).decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ConfigError("file", f"{shown} is not UTF-8 text (byte {exc.start}): import "
-                          "takes an exported JSON or a scenario TOML file") from None
-    if "\x00" in text:
-        raise ConfigError("file", f"{shown} contains NUL bytes: not a text file")
-    if shown.lower().endswith(".json"):
-        try:
-            json.loads(text)
-        except RecursionError:
-            raise ConfigError("file", f"{shown} is not valid JSON: nested too deeply") from None
-        except ValueError as exc:  # JSONDecodeError, a 5000-digit integer
-            raise ConfigError("file", f"{shown} is not valid JSON: {exc}") from None
-    return shown, text
+        return load_shipped_map(name)
+    except ConfigError as exc:
+        raise ConfigError("planner.map", exc.message) from None
 
 
 def check_map_name(name: Any) -> str:
-    """``name`` if it is a shipped map (planner.list_maps); a browser never names a path."""
-    import planner
-
-    maps = tuple(planner.list_maps())
-    if not isinstance(name, str) or name not in maps:
-        hint = difflib.get_close_matches(str(name)[:100], maps, n=1)
-        extra = f"; did you mean {hint[0]!r}?" if hint else ""
-        raise ConfigError("planner.map", f"{str(name)[:100]!r} is not a shipped map; choose "
-                          f"one of {', '.join(maps)}{extra}")
+    """``name`` if it is a shipped map (:func:`shipped_map`), else ConfigError."""
+    shipped_map(name)
     return name
 
 
@@ -158,23 +120,41 @@ SEED = FieldRange(0, 10_000, integer=True)
 RUNS = FieldRange(1, 1000, integer=True)
 MC_ANGLE = FieldRange(-80.0, 80.0, "deg")
 MAX_MC_ANGLES = 20
+PLANNER_KEYS = ("map", "seed", "start", "goal", "runs", "angles_deg")
 
 
 def _whole(field_name: str, value: Any, rng: FieldRange) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not rng.low <= value <= rng.high:
-        raise ConfigError(field_name, f"must be a whole number in {rng.describe()}, "
-                          f"got {value!r}")
-    return int(value)
+    return whole_number(field_name, value, int(rng.low), int(rng.high))
+
+
+def parse_angles(text: Any) -> list[float]:
+    """Monte Carlo initial angles as the browser's text box holds them ("0, 30, 60"), deg.
+
+    Raises
+    ------
+    ConfigError
+        Field ``initial θ1`` (the box's label) unless 1 to :data:`MAX_MC_ANGLES` numbers
+        in :data:`MC_ANGLE`.
+    """
+    try:
+        values = [float(a) for a in str(text).replace(";", ",").split(",") if a.strip()]
+    except ValueError:
+        raise ConfigError("initial θ1", "must be numbers in degrees separated by commas, "
+                          "e.g. 0, 30, 60") from None
+    if not 1 <= len(values) <= MAX_MC_ANGLES or any(
+            not MC_ANGLE.low <= a <= MC_ANGLE.high for a in values):
+        raise ConfigError("initial θ1", f"give 1 to {MAX_MC_ANGLES} angles in "
+                          f"{MC_ANGLE.describe()}")
+    return values
 
 
 def check_planner(data: Any) -> dict[str, Any]:
     """Planner options from a file (or the browser's storage), checked: ``map`` a shipped
     map name, ``seed`` / ``runs`` whole numbers, ``start`` / ``goal`` None or [x, z],
     ``angles_deg`` 1…20 angles. Unknown keys are errors."""
-    allowed = ("map", "seed", "start", "goal", "runs", "angles_deg")
     if not isinstance(data, Mapping):
-        raise ConfigError("planner", "must be an object with keys " + ", ".join(allowed))
-    _reject_unknown(data, allowed, "planner.")
+        raise ConfigError("planner", "must be an object with keys " + ", ".join(PLANNER_KEYS))
+    reject_unknown(data, PLANNER_KEYS, "planner.")
     out: dict[str, Any] = {}
     if "map" in data:
         out["map"] = check_map_name(data["map"])
@@ -205,15 +185,6 @@ def check_planner(data: Any) -> dict[str, Any]:
     return out
 
 
-def _reject_unknown(data: Mapping[str, Any], allowed: tuple[str, ...], prefix: str) -> None:
-    for key in data:
-        if key not in allowed:
-            hint = difflib.get_close_matches(str(key), allowed, n=1)
-            extra = f" (did you mean {hint[0]!r}?)" if hint else ""
-            raise ConfigError(f"{prefix}{key}", f"unknown key{extra}; allowed: "
-                              f"{', '.join(allowed)}")
-
-
 def angle_states(model_name: str) -> tuple[str, ...]:
     """Angles (not rates) of a model: the initial-angle controls."""
     spec = models.SPECS[model_name]
@@ -228,35 +199,27 @@ def position_states(model_name: str) -> tuple[str, ...]:
 def default_weights(model_name: str, controller: str) -> tuple[list[float], list[float]]:
     """The weights the engine uses when a scenario gives none: the thesis' LQR weights, or
     the MPC output/input weights of Tables 6.4/6.7 for the MPC controllers."""
-    if controller in MPC_CONTROLLERS:
-        try:
-            from controllers.mpc import THESIS_MPC
-        except ImportError:
-            pass
-        else:
-            table = THESIS_MPC[model_name]
-            return list(table["output_weights"]), list(table["input_weights"])
-    q, r = defaults.LQR_WEIGHTS[model_name]
-    return list(q), list(r)
+    return defaults.weights(model_name, controller)
 
 
 def gui_weights(model_name: str, controller: str) -> tuple[list[float], list[float]] | None:
     """The browser's own (Q, R) where it departs from the engine's defaults (LQR family,
     :data:`workbench.defaults.GUI_LQR_WEIGHTS`: why there), else None."""
-    if controller in MPC_CONTROLLERS or model_name not in defaults.GUI_LQR_WEIGHTS:
-        return None
-    q, r = defaults.GUI_LQR_WEIGHTS[model_name]
-    return list(q), list(r)
+    own = defaults.weights(model_name, controller, browser=True)
+    return None if own == defaults.weights(model_name, controller) else own
+
+
+def bryson_weights(model_name: str, preset: str) -> tuple[list[float], list[float]]:
+    """(Q, R) diagonals of Bryson's rule for this vehicle, as the engine computes them for
+    a scenario with ``weights.bryson = true``."""
+    scn = Scenario(model=model_name, preset=preset, weights={"bryson": True})
+    Q, R = engine.weights(models.get(model_name, preset), scn)
+    return [float(v) for v in Q.diagonal()], [float(v) for v in R.diagonal()]
 
 
 def default_horizons(model_name: str) -> tuple[int, int]:
-    """(Np, Nc) of the thesis' MPC tuning, or (30, 5) while MPC is not installed."""
-    try:
-        from controllers.mpc import THESIS_MPC
-    except ImportError:
-        return 30, 5
-    table = THESIS_MPC[model_name]
-    return int(table["Np"]), int(table["Nc"])
+    """(Np, Nc) of the thesis' MPC tuning (Tables 6.4/6.7), steps."""
+    return defaults.horizons(model_name)
 
 
 def to_log(weight: float) -> float:
@@ -394,13 +357,22 @@ class Settings:
         w = self.scenario.get("weights", {})
         q_def, r_def = default_weights(self.model, self.controller)
         if w.get("bryson") and "Q" not in w:
-            from controllers.weights import bryson
-
-            Q, R = bryson(models.get(self.model, self.scenario.get("preset", "thesis")))
-            return [float(v) for v in Q.diagonal()], [float(v) for v in R.diagonal()]
+            return bryson_weights(self.model, self.scenario.get("preset", "thesis"))
         return list(w.get("Q", q_def)), list(w.get("R", r_def))
 
+    def weights_source(self) -> str:
+        """Where the weights the sliders show come from, in words."""
+        w = self.scenario.get("weights", {})
+        if "Q" in w:
+            return "from the scenario"
+        if w.get("bryson"):
+            return "Bryson's rule"
+        if self.controller in MPC_CONTROLLERS:
+            return "thesis MPC tuning (Table 6.4/6.7)"
+        return "thesis LQR weights (6.3)/(6.6)"
+
     def horizons(self) -> tuple[int, int]:
+        """(Np, Nc) the horizon sliders show: the scenario's, else the thesis' (steps)."""
         np_def, nc_def = default_horizons(self.model)
         mpc = self.scenario.get("mpc", {})
         return int(mpc.get("Np", np_def)), int(mpc.get("Nc", nc_def))
@@ -420,6 +392,18 @@ class Settings:
             out += [f"{table}.{k} = {v!r}" for k, v in s.get(table, {}).items()
                     if k not in shown]
         return out
+
+    def initial(self, state: str) -> float:
+        """Initial value of an angle (deg) the slider shows: the scenario's, else hover."""
+        return float(self.scenario.get("initial", {}).get(state, HOVER_ANGLE.get(state, 0.0)))
+
+    def reference(self, state: str) -> float:
+        """Set point of a position (m) the slider shows: the scenario's, else hover (0)."""
+        return float(self.scenario.get("reference", {}).get(state, 0.0))
+
+    def plotted_models(self) -> list[str]:
+        """The vehicles the plots show: this one, and its comparison vehicle if on."""
+        return [self.model, partner_model(self.model)] if self.compare else [self.model]
 
     def scenario_copy(self) -> dict[str, Any]:
         return copy.deepcopy(self.scenario)
@@ -508,7 +492,42 @@ class Settings:
             self.scenario["mpc"]["Nc"] = int(v)
         return v, warning
 
+    def set_limit(self, key: str, on: bool, value: Any, rng: FieldRange) -> str | None:
+        """Switch a limit (``limits.tau_max``, ``limits.tau_rate_max``) on at ``value``
+        (clipped to ``rng``) or off."""
+        if not on:
+            self.clear_value(key)
+            return None
+        return self.set_value(key, value, rng)[1]
+
+    def set_speed(self, value: Any) -> str | None:
+        """Playback speed factor, clipped to :data:`SPEED`."""
+        self.speed, warning = check_number("speed", value, SPEED)
+        return warning
+
+    def set_planner(self, **values: Any) -> str | None:
+        """Planner options as the planner controls send them: ``map``, ``seed``, ``runs``,
+        ``start`` / ``goal`` ([x, z] m or None: the map's), ``angles_deg`` (the text box's
+        text). Checked together: a start or goal must be free space on the map."""
+        reject_unknown(values, PLANNER_KEYS, "planner.")
+        p = dict(self.planner)
+        warning = None
+        for key, v in values.items():
+            if key in ("seed", "runs"):
+                v, warning = check_number(f"planner.{key}", v, SEED if key == "seed" else RUNS)
+                v = int(v)
+            elif key == "angles_deg":
+                v = parse_angles(v)
+            p[key] = v
+        if {"start", "goal", "map"} & set(values):
+            omap = shipped_map(p["map"])  # a name, never a path
+            if p.get("start") is not None or p.get("goal") is not None:
+                omap.with_points(start=p.get("start"), goal=p.get("goal"))  # checks both
+        self.planner = p
+        return warning
+
     def clear_value(self, key: str) -> None:
+        """Remove a dotted scenario key (and its table, once empty)."""
         table, _, name = key.rpartition(".")
         target = self.scenario.get(table, {}) if table else self.scenario
         target.pop(name, None)
@@ -538,46 +557,46 @@ class Settings:
         (an unknown key too: a typo is reported, not ignored)."""
         if not isinstance(data, Mapping):
             raise ConfigError("settings", "must be a JSON object")
+        result = results.is_result(data)  # a result JSON carries many keys of its own
         if "scenario" in data:
             scenario = data["scenario"]
             if not isinstance(scenario, Mapping):
                 raise ConfigError("scenario", "must be an object of scenario settings")
-            if not ("t" in data and "states" in data):  # a result JSON carries many keys
-                _reject_unknown(data, ("format", "scenario", "view", "planner", "result",
-                                       "compare_result"), "")
-                fmt = data.get("format", EXPORT_FORMAT)
-                if not (isinstance(fmt, str) and fmt.startswith("appendage-workbench/")):
-                    raise ConfigError("format", f"{fmt!r} is not a workbench export "
-                                      f"(expected {EXPORT_FORMAT!r})")
+            if not result:
+                results.check_header(data)
         else:
-            scenario = {k: v for k, v in data.items() if k not in ("format", "view", "planner",
-                                                                   "result", "compare_result")}
+            scenario = {k: v for k, v in data.items() if k not in results.DOCUMENT_KEYS}
         out = cls()
         out.load_scenario(scenario)
-        view = data.get("view", {}) if "t" not in data else {}
-        if not isinstance(view, Mapping):
-            raise ConfigError("view", "must be an object with keys compare, signals, speed")
-        _reject_unknown(view, ("compare", "signals", "speed"), "view.")
-        compare = view.get("compare", False)
-        if not isinstance(compare, bool):
-            raise ConfigError("view.compare", f"must be true or false, got {compare!r}")
-        out.compare = compare
-        signals = view.get("signals")
-        if signals is not None:
-            names = set()
-            for m in (out.model, partner_model(out.model)):
-                names |= set(models.SPECS[m].state_names) | set(models.SPECS[m].input_names)
-            if not isinstance(signals, list) or not all(isinstance(n, str) and n in names
-                                                        for n in signals):
-                raise ConfigError("view.signals", "must be a list of state/input names of "
-                                  f"{out.model} or its comparison vehicle, got {signals!r}"[:300])
-            signals = list(dict.fromkeys(signals))
-        out.signals = signals
-        if "speed" in view:
-            out.speed, warning = check_number("view.speed", view["speed"], SPEED)
-            if warning:
-                raise ConfigError("view.speed", f"must be in {SPEED.describe()}, got "
-                                  f"{view['speed']!r}")
-        if "planner" in data and "t" not in data:
-            out.planner.update(check_planner(data["planner"]))
+        if not result:
+            out.compare, out.signals, out.speed = _check_view(data.get("view", {}), out.model)
+            if "planner" in data:
+                out.planner.update(check_planner(data["planner"]))
         return out
+
+
+def _check_view(view: Any, model_name: str) -> tuple[bool, list[str] | None, float]:
+    """(compare, signals, speed) of a file's ``view`` table, checked."""
+    if not isinstance(view, Mapping):
+        raise ConfigError("view", "must be an object with keys compare, signals, speed")
+    reject_unknown(view, ("compare", "signals", "speed"), "view.")
+    compare = view.get("compare", False)
+    if not isinstance(compare, bool):
+        raise ConfigError("view.compare", f"must be true or false, got {compare!r}")
+    signals = view.get("signals")
+    if signals is not None:
+        names = set()
+        for m in (model_name, partner_model(model_name)):
+            names |= set(models.SPECS[m].state_names) | set(models.SPECS[m].input_names)
+        if not isinstance(signals, list) or not all(isinstance(n, str) and n in names
+                                                    for n in signals):
+            raise ConfigError("view.signals", "must be a list of state/input names of "
+                              f"{model_name} or its comparison vehicle, got {signals!r}"[:300])
+        signals = list(dict.fromkeys(signals))
+    speed = 1.0
+    if "speed" in view:
+        speed, warning = check_number("view.speed", view["speed"], SPEED)
+        if warning:
+            raise ConfigError("view.speed", f"must be in {SPEED.describe()}, got "
+                              f"{view['speed']!r}")
+    return compare, signals, speed

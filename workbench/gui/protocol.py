@@ -1,0 +1,152 @@
+"""What a session and its panels say to each other: the one interface between them.
+
+The session (:mod:`.session`) owns one browser's state — its settings, its results, the
+planner's outputs, playback — and the worker thread that computes them. The panels
+(:mod:`.panels`) draw snapshots of that state and turn the user's changes into commands.
+Neither reaches into the other: the panels know the session only as :class:`Commands`,
+the session knows the panels only as :class:`View`, and :mod:`.panels` never imports
+:mod:`.session` (``tests/test_gui.py`` checks both).
+
+Threads: the session calls its view with its own lock held (from the owner thread, or the
+viser callback thread that made a change); commands may come from any thread.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Protocol, Sequence
+
+from .settings import Settings
+
+Mutation = Callable[[Settings], "str | None"]
+"""A change of settings: applied by the session, returns a warning to show (or None);
+raising ConfigError refuses the change (the settings are restored)."""
+Progress = Callable[[float], None]
+"""``progress(fraction)`` with a fraction of a job in [0, 1]."""
+
+
+@dataclass(frozen=True)
+class ResultsView:
+    """The results to draw: what the plots, the metrics and the weights note show.
+
+    Attributes
+    ----------
+    results : sequence of workbench.engine.Result
+        The last good run, its comparison and a failed newer run (or that failed run alone).
+    labels : sequence of str
+        One legend label per result.
+    signals : sequence of str or None
+        The user's choice of plotted states/inputs (None: positions, angles and inputs).
+    run : int
+        How many runs the session has delivered (the weights note carries it).
+    """
+
+    results: Sequence[Any]
+    labels: Sequence[str]
+    signals: Sequence[str] | None
+    run: int
+
+
+@dataclass
+class PlannerState:
+    """The planner side of a session: map, cover, plan, last flight and batch."""
+
+    omap: Any = None
+    cover: Any = None
+    plan: Any = None
+    flight: dict | None = None
+    montecarlo: dict | None = None
+    key: tuple = ()
+    """(map, seed) the cover was built for (a new seed rebuilds it)."""
+
+
+@dataclass
+class Playback:
+    """Where the scene's playback is (s into the shown run) and whether it moves."""
+
+    time: float = 0.0
+    playing: bool = True
+    loop: bool = False
+    """Each new run plays once (Play replays it): an idle scene costs the browser nothing."""
+
+
+@dataclass(frozen=True)
+class PlaybackView:
+    """What the playback controls show: time and end (s) and whether it plays."""
+
+    time: float
+    end: float
+    playing: bool
+
+
+class Commands(Protocol):
+    """What the panels may ask of their session (from any thread)."""
+
+    def change(self, mutate: Mutation, *, rerun: bool = True, rebuild: bool = False,
+               resync: bool = False, notice: str = "") -> bool:
+        """Apply ``mutate`` to the settings (refused with a message on ConfigError); then
+        re-run (``rerun``), and redraw the controls: all of them re-created (``rebuild``),
+        all values re-set (``resync``, or when needed), else the notes. True if applied."""
+
+    def redraw(self) -> None:
+        """Draw the results again (the plotted signals changed), without a re-run."""
+
+    def load_preset(self, scenario: dict, *, presets: Sequence[str], label: str) -> None:
+        """Load and run one case of a ``workbench reproduce`` experiment (in the session's
+        preset if the experiment has it, else in ``presets[0]``)."""
+
+    def planner_request(self, kind: str) -> None:
+        """Start a planner job: "graph", "fly" or "montecarlo"."""
+
+    def cancel_planner(self) -> None:
+        """Cancel a running or pending flight or Monte Carlo batch."""
+
+    def set_view(self, mode: str) -> None:
+        """Show the "vehicle" or the "planner" scene."""
+
+    def toggle_playing(self) -> None:
+        """Play (from the start, at the end) or pause."""
+
+    def seek(self, t: float) -> None:
+        """Show the run at ``t`` s (pauses)."""
+
+    def export(self, kind: str) -> None:
+        """Send the browser a file: "json" (settings + results) or "toml" (scenario)."""
+
+    def import_file(self, name: Any, content: Any) -> bool:
+        """Load an uploaded file (checked first); False, with a message, if refused."""
+
+
+class View(Protocol):
+    """What the session asks of its panels (always with the session's lock held)."""
+
+    def rebuild(self, settings: Settings) -> None:
+        """Re-create the vehicle-dependent controls, then :meth:`sync`."""
+
+    def sync(self, settings: Settings) -> None:
+        """Put every control at the value ``settings`` hold."""
+
+    def refresh_notes(self, settings: Settings) -> None:
+        """The weights as numbers and the settings no control shows."""
+
+    def show_results(self, view: ResultsView) -> None:
+        """Plots, metrics and the weights the results were computed with."""
+
+    def show_planner(self, state: PlannerState) -> None:
+        """The planner's graph, path, flight and batch as text."""
+
+    def show_planner_points(self, start: Sequence[float], goal: Sequence[float]) -> None:
+        """The start and goal the plan used (x, z in m)."""
+
+    def sync_playback(self, view: PlaybackView, *, throttle: bool = False) -> None:
+        """The time slider and the Play/Pause label."""
+
+    def set_status(self, text: str, *, level: str = "info") -> None:
+        """The status line ("info", "warning" or "error")."""
+
+    def set_progress(self, fraction: float | None) -> None:
+        """A fraction in [0, 1] on the progress bar, or hide it (None)."""
+
+    def progress_reporter(self, *, scale: float = 1.0, offset: float = 0.0,
+                          always: bool = False) -> Progress:
+        """A ``progress(fraction)`` for a job, mapped to ``offset + scale·fraction``."""

@@ -1,0 +1,206 @@
+"""What the results panel shows: the response plot (plotly, sent through viser), the
+metrics table with each bound's excess, the weights each run used and the planner's
+summary. Pure rendering of results; no controls, no session.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+from typing import Any, Sequence
+
+import numpy as np
+import plotly.graph_objects as go
+import plotly.io as pio
+
+import models
+
+from ..engine import EXCEEDED
+from ..experiments import fmt
+from ..plots import response_figure
+
+PLOT_POINTS = 400
+"""Samples per trace sent to the browser: enough for the eye, a fifth of a 10 s run."""
+VELOCITIES = ("vx", "vy", "vz", "p", "q", "r")
+
+
+def default_signals(model_names: Sequence[str]) -> list[str]:
+    """Positions, angles and inputs (the plots' default), over all plotted vehicles."""
+    out: list[str] = []
+    for name in model_names:
+        spec = models.SPECS[name]
+        for n in (*spec.state_names, *spec.input_names):
+            if n not in out and not n.endswith("_dot") and n not in VELOCITIES:
+                out.append(n)
+    return out
+
+
+class _Thinned:
+    """A result seen through every k-th sample (what ``response_figure`` reads)."""
+
+    def __init__(self, result: Any, max_points: int) -> None:
+        n = len(result.sim.t)
+        idx = np.arange(0, n, max(1, math.ceil(n / max_points)))
+        if n and idx[-1] != n - 1:
+            idx = np.append(idx, n - 1)
+        self._r, self._idx = result, idx
+        self.model, self.scenario = result.model, result.scenario
+        self.sim = SimpleNamespace(t=result.sim.t[idx])
+
+    def state(self, name: str) -> np.ndarray:
+        return self._r.state(name)[self._idx]
+
+    def input(self, name: str) -> np.ndarray:
+        return self._r.input(name)[self._idx]
+
+
+class PreparedFigure:
+    """A figure as plotly data: ``{"data": [...], "layout": {...}}`` with numpy arrays.
+
+    viser serialises whatever it is given with ``to_json()``; skipping plotly's object
+    validation on every run keeps an update at about 3 ms instead of 30 ms.
+    """
+
+    def __init__(self, spec: dict) -> None:
+        self.spec = spec
+
+    def to_json(self) -> str:
+        return pio.to_json(self.spec, validate=False)
+
+    def to_dict(self) -> dict:
+        return self.spec
+
+    @property
+    def data(self) -> list[dict]:
+        return self.spec["data"]
+
+
+class ResponsePlot:
+    """One plotly element; the figure is laid out by :func:`workbench.plots.response_figure`
+    when the set of vehicles or signals changes, otherwise only trace data are replaced."""
+
+    def __init__(self, gui: Any) -> None:
+        self.handle = gui.add_plotly(go.Figure(layout={"height": 200}), aspect=1.0)
+        self._key: tuple = ()
+        self._spec: dict | None = None
+        self._slots: list[tuple[int, str, str]] = []
+        self.updates = 0
+
+    @property
+    def figure(self) -> PreparedFigure | None:
+        """The figure last sent, or None before the first run."""
+        return None if self._spec is None else PreparedFigure(self._spec)
+
+    def update(self, results: Sequence[Any], labels: Sequence[str], signals: Sequence[str]
+               ) -> None:
+        views = [_Thinned(r, PLOT_POINTS) for r in results]
+        states = [n for n in signals if any(n in r.model.state_names for r in results)]
+        inputs = [n for n in signals if any(n in r.model.input_names for r in results)
+                  and n not in states]
+        key = (tuple(labels), tuple(r.model.name for r in results), tuple(states),
+               tuple(inputs))
+        if key != self._key or self._spec is None:
+            fig = response_figure(views, states=states, inputs=inputs, labels=labels)
+            rows = max(1, math.ceil((len(states) + len(inputs)) / 2))
+            fig.update_layout(height=None, margin={"t": 40, "l": 45, "r": 10, "b": 60},
+                              uirevision="keep", font={"size": 10}, title=None,
+                              legend={"orientation": "h", "y": -0.12 / rows ** 0.5})
+            fig.update_annotations(font_size=11)
+            self.handle.aspect = 0.12 + 0.27 * rows  # viser: height = width × aspect
+            self._spec, self._key = fig.to_plotly_json(), key
+            self._slots = [(j, kind, n) for j, r in enumerate(views)
+                           for kind, n in [("state", s) for s in states]
+                           + [("input", s) for s in inputs]
+                           if n in (r.model.state_names if kind == "state"
+                                    else r.model.input_names)]
+        for trace, (j, kind, n) in zip(self._spec["data"], self._slots):
+            v = views[j]
+            y = v.state(n) if kind == "state" else v.input(n)
+            if kind == "state" and v.model.is_angle(n):
+                y = np.degrees(y)
+            trace["x"], trace["y"] = np.asarray(v.sim.t, float), np.asarray(y, float)
+        self.handle.figure = PreparedFigure(self._spec)  # viser serialises and sends it
+        self.updates += 1
+
+
+def metrics_markdown(results: Sequence[Any], labels: Sequence[str], states: Sequence[str]
+                     ) -> str:
+    """Per vehicle: overshoot, settling time, steady-state error, peak and the excess
+    beyond its bound per state (``—``: unbounded), the excess of each bounded input, cost,
+    thrust effort and the thrusts' total variation (chattering)."""
+    if not results:
+        return "*no result yet*"
+    return "\n\n".join(_metrics_block(r, label, states) for r, label in zip(results, labels))
+
+
+def _metrics_block(r: Any, label: str, states: Sequence[str]) -> str:
+    m = r.model
+    lines = [f"**{label}** — {r.scenario.controller}, {r.status}",
+             "", "| state | overshoot % | settling s | ss error % | peak | beyond bound |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for n in (n for n in states if n in m.state_names):
+        d = r.metrics[n]
+        deg = "°" if m.is_angle(n) else ""
+        peak = d.get("abs_max_deg" if deg else "abs_max")
+        lines.append(f"| {n} | {fmt(d['overshoot_pct'], 3)} | {fmt(d['settling_time'], 3)} "
+                     f"| {fmt(d['steady_state_error_pct'], 3)} | {fmt(peak, 3)}{deg} "
+                     f"| {excess_text(r, n)} |")
+    inputs = [f"{n} {excess_text(r, n)}" for n in m.input_names if n in r.violations]
+    s = r.summary
+    lines += ["", f"cost ∫(eᵀQe + ūᵀRū)dt = **{fmt(s['cost_integral'])}**, "
+                  f"thrust effort {fmt(s['thrust_effort'])} N·s, "
+                  f"thrust total variation {fmt(s.get('thrust_total_variation'), 3)} N, "
+                  f"run {r.wall_time * 1e3:.0f} ms"]
+    if inputs:
+        lines += ["", f"inputs beyond bounds (N, N·m): {', '.join(inputs)}"]
+    return "\n".join(lines)
+
+
+def excess_text(r: Any, name: str) -> str:
+    """How far a state or input of result ``r`` went beyond its bound (angles in degrees,
+    else SI), ``0`` within it, ``—`` when it has none; in bold above
+    :data:`workbench.engine.EXCEEDED` (then the GUI message names it too)."""
+    v = r.violations.get(name)
+    if v is None:
+        return "—"
+    if v <= EXCEEDED:
+        return "0"
+    if name in r.model.state_names and r.model.is_angle(name):
+        return f"**{fmt(math.degrees(v), 3)}°**"
+    return f"**{fmt(v, 3)}**"
+
+
+def run_weights_markdown(results: Sequence[Any], labels: Sequence[str], run: int) -> str:
+    """The weights each shown result was computed with (the sliders' note follows the
+    sliders at once; this follows the results), tagged with the session's run count."""
+    lines = [f"*run {run}*"]
+    for r, label in zip(results, labels):
+        q = ", ".join(f"{v:g}" for v in np.diag(r.Q))
+        rr = ", ".join(f"{v:g}" for v in np.diag(r.R))
+        lines.append(f"{label}: Q = diag({q}), R = diag({rr})")
+    return "  \n".join(lines)
+
+
+def planner_markdown(ps: Any) -> str:
+    """The graph, the path, the last flight and the Monte Carlo table of a
+    :class:`~.protocol.PlannerState`."""
+    lines = []
+    if ps.plan is not None:
+        lines += [f"**graph**: {len(ps.cover.bounds)} nodes, coverage "
+                  f"{ps.cover.coverage:.0%}; **path**: {ps.plan.status} — {ps.plan.message}"]
+    if ps.flight is not None:
+        f = ps.flight
+        v = f.get("violations", {})
+        lines += ["", f"**flight**: {f['status']} {f.get('reason') or ''}  ",
+                  f"time to goal: {fmt(f.get('time_to_goal_s'))} s, violations: "
+                  f"{v.get('count', 0) if isinstance(v, dict) else v}, "
+                  f"replans: {f.get('replans', 0)}"]
+    if ps.montecarlo is not None:
+        lines += ["", "**Monte Carlo**", "",
+                  "| θ1(0) deg | runs | success | collision | timeout | violating |",
+                  "|---:|---:|---:|---:|---:|---:|"]
+        for r in ps.montecarlo.get("table", []):
+            lines.append(f"| {r.get('theta1_deg', 0):g} | {r['runs']} | "
+                         f"{r['success_rate']:.0%} | {r['collision_rate']:.0%} | "
+                         f"{r['timeout_rate']:.0%} | {r['violation_rate']:.0%} |")
+    return "\n".join(lines) or "*regenerate the graph to plan*"
