@@ -115,7 +115,10 @@ class Session:
                              on_finished=self._job_finished, debounce_s=debounce_s)
         with self.lock:
             self.view = SceneView(scene, prefix=prefix)
+            """The 3-D scene (vehicles, planner map)."""
             self.panels: View = Panels(gui, self, self.settings)
+            """The controls and results panel, drawn only through :class:`View`; they
+            reach this session only through :class:`~.protocol.Commands`."""
 
     # -- messages ----------------------------------------------------------------------
     def show_message(self, text: str, *, level: str = "info", notify: bool = True) -> None:

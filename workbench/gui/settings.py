@@ -123,10 +123,6 @@ MAX_MC_ANGLES = 20
 PLANNER_KEYS = ("map", "seed", "start", "goal", "runs", "angles_deg")
 
 
-def _whole(field_name: str, value: Any, rng: FieldRange) -> int:
-    return whole_number(field_name, value, int(rng.low), int(rng.high))
-
-
 def parse_angles(text: Any) -> list[float]:
     """Monte Carlo initial angles as the browser's text box holds them ("0, 30, 60"), deg.
 
@@ -159,9 +155,9 @@ def check_planner(data: Any) -> dict[str, Any]:
     if "map" in data:
         out["map"] = check_map_name(data["map"])
     if "seed" in data:
-        out["seed"] = _whole("planner.seed", data["seed"], SEED)
+        out["seed"] = whole_number("planner.seed", data["seed"], int(SEED.low), int(SEED.high))
     if "runs" in data:
-        out["runs"] = _whole("planner.runs", data["runs"], RUNS)
+        out["runs"] = whole_number("planner.runs", data["runs"], int(RUNS.low), int(RUNS.high))
     for key in ("start", "goal"):
         if key in data and data[key] is not None:
             point = data[key]
