@@ -23,7 +23,7 @@ from models import ConfigError, reject_unknown, whole_number
 
 from .. import defaults, engine, results
 from ..defaults import MPC_CONTROLLERS
-from ..scenario import CONTROLLERS, Scenario
+from ..scenario import CONTROLLERS, Scenario, partner_model, transfer
 
 CONTROLLER_LABELS: dict[str, str] = {
     "LQR": "lqr", "constrained LQR": "clqr", "MPC": "mpc", "A-MPC": "ampc",
@@ -245,67 +245,6 @@ def default_scenario(model_name: str = "birotor_appendage") -> dict[str, Any]:
     return out
 
 
-def _model_keys(model_name: str) -> set[str]:
-    spec = models.SPECS[model_name]
-    return set(spec.default_params("thesis")) | set(spec.extra_params)
-
-
-def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
-    """``scenario`` moved onto another vehicle: what applies is kept (controller, preset,
-    duration, initial values and references by state name, weights by state/input name,
-    limits the vehicle has, horizons); the rest takes the vehicle's defaults."""
-    src = copy.deepcopy(dict(scenario))
-    spec = models.SPECS[model_name]
-    out = {k: v for k, v in src.items()
-           if k not in ("model", "weights", "initial", "reference", "limits", "params")}
-    out["model"] = model_name
-    for table in ("initial", "reference"):
-        values = {k: v for k, v in src.get(table, {}).items() if k in spec.state_names}
-        if values:
-            out[table] = values
-    old_model = src.get("model", model_name)
-    w = src.get("weights", {})
-    if "Q" in w or "R" in w:
-        old_spec = models.SPECS[old_model]
-        controller = src.get("controller", "lqr")
-        q_new, r_new = default_weights(model_name, controller)
-        q_old, r_old = default_weights(old_model, controller)
-        q_src = dict(zip(old_spec.state_names, w.get("Q", q_old)))
-        r_src = dict(zip(old_spec.input_names, w.get("R", r_old)))
-        out["weights"] = {
-            "Q": [q_src.get(n, d) for n, d in zip(spec.state_names, q_new)],
-            "R": [r_src.get(n, d) for n, d in zip(spec.input_names, r_new)],
-        }
-    else:
-        out["weights"] = {}
-    for key in ("bryson", "scaling"):
-        if key in w:
-            out["weights"][key] = w[key]
-    if not out["weights"]:
-        del out["weights"]
-    limits = {}
-    for key, value in src.get("limits", {}).items():
-        if key in ("tau_max", "tau_rate_max"):
-            if spec.appendage_inputs:
-                limits[key] = value
-        elif key.rpartition("_")[0] in spec.input_names or key in spec.input_names:
-            limits[key] = value
-    if limits:
-        out["limits"] = limits
-    params = {k: v for k, v in src.get("params", {}).items() if k in _model_keys(model_name)}
-    if params:
-        out["params"] = params
-    return out
-
-
-def partner_model(model_name: str) -> str:
-    """The vehicle a model is compared with: conventional ↔ with appendage."""
-    for app, conv in models.CONVENTIONAL_OF.items():
-        if model_name == app:
-            return conv
-        if model_name == conv:
-            return app
-    raise ConfigError("model", f"no comparison vehicle for {model_name}")
 
 
 def has_appendage(model_name: str) -> bool:
