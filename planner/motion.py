@@ -1,10 +1,15 @@
-"""Algorithm 2 — flying a planned node path with a constrained tracking controller.
+"""Algorithm 2 — flying a planned node path with a constrained tracking controller
+(thesis-notes §14.4; in 3-D §14.6).
 
 Every control step the reference is the centroid of the overlap between the current node
 and the next one on the path (the goal itself once the vehicle is in the goal node), and
-the current node's bounds are hard x/z constraints of the controller. Nodes advance when
-the vehicle enters the next node; when it leaves the cover a node is grown around it and
-the path is re-planned from there (thesis-notes §14.4).
+the current node's bounds are hard position constraints of the controller. Nodes advance
+when the vehicle enters the next node; when it leaves the cover a node is grown around it
+and the path is re-planned from there.
+
+The same loop flies planar maps (positions x, z) and 3-D maps (x, y, z): the map's
+coordinates are tied to the model's states by a :class:`StateAxes`, the one place where a
+map coordinate becomes a state (and, for the quadrotors, z up becomes z down).
 
 The controller is reached through the small :class:`TrackingController` interface, so any
 MPC that can move its set point and position bounds cheaply fits (``controllers.mpc``).
@@ -12,6 +17,7 @@ MPC that can move its set point and position bounds cheaply fits (``controllers.
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 from dataclasses import dataclass, field
@@ -19,9 +25,11 @@ from typing import Any, Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 
+from .boxes import AxisBox
 from .cover import Cover
 from .graph import PathPlan, plan_path
-from .maps import Rect
+from .maps import MapBase
+
 
 class TrackingController(Protocol):
     """What the tracker needs from a controller."""
@@ -45,6 +53,49 @@ class PlantLike(Protocol):
 
     def hold(self, x: Sequence[float], u: Sequence[float], duration: float,
              substeps: int = 10) -> list: ...
+
+
+@dataclass(frozen=True)
+class StateAxes:
+    """Which model states are the map's coordinates: the map ↔ model conversion, in one place.
+
+    Map axis ``i`` is the state ``positions[i]`` times ``signs[i]`` (its rate is
+    ``velocities[i]`` times the same sign). Planar maps: ``x, z`` are the bi-rotors' ``x, z``
+    (z up in both). 3-D maps: z up, the quadrotors' earth frame z down (thesis-notes §2.2),
+    so ``(x, y, z)_map = (x, −y, −z)_model`` — a rotation by π about x (thesis-notes §14.6).
+
+    Attributes
+    ----------
+    positions, velocities
+        State names per map axis.
+    signs
+        +1 or −1 per map axis.
+    """
+
+    positions: tuple[str, ...]
+    velocities: tuple[str, ...]
+    signs: tuple[float, ...]
+
+    def indices(self, state_names: Sequence[str]) -> tuple[list[int], list[int]]:
+        """The state indices of the positions and the velocities."""
+        names = list(state_names)
+        return [names.index(s) for s in self.positions], [names.index(s) for s in self.velocities]
+
+    def to_map(self, states: np.ndarray, index: Sequence[int]) -> np.ndarray:
+        """Map coordinates (or rates) of a state vector ``(n,)`` or trajectory ``(T, n)``."""
+        return np.asarray(states)[..., list(index)] * np.asarray(self.signs)
+
+    def point(self, q: Sequence[float]) -> dict[str, float]:
+        """A map point as ``{state: value}`` (a reference, an initial position)."""
+        return {s: float(sign * v) for s, sign, v in zip(self.positions, self.signs, q)}
+
+    def box(self, lo: Sequence[float], hi: Sequence[float]
+            ) -> tuple[dict[str, float], dict[str, float]]:
+        """Map-frame bounds as state bounds ``(lower, upper)``: a flipped axis swaps them."""
+        lower, upper = {}, {}
+        for s, sign, a, b in zip(self.positions, self.signs, lo, hi):
+            lower[s], upper[s] = (float(a), float(b)) if sign > 0 else (-float(b), -float(a))
+        return lower, upper
 
 
 @dataclass(frozen=True)
@@ -96,7 +147,7 @@ class Violation:
 
     t: float
     node: int
-    depth: float  # m beyond the node's edge
+    depth: float  # m beyond the node's face
 
 
 @dataclass
@@ -104,9 +155,10 @@ class Flight:
     """One flight of Algorithm 2 on the nonlinear plant.
 
     ``status``: ``reached`` | ``collision`` | ``timeout`` | ``no_path`` | ``diverged`` |
-    ``cancelled``; ``reason`` says more. ``nodes[k]`` is the current node at step k and
-    ``references[k]`` the (x, z) set point; ``cover``/``plan`` are the final ones (with any
-    grown nodes and re-plans).
+    ``cancelled``; ``reason`` says more. ``x`` holds the model states ``(T, n)``;
+    ``positions`` the same trajectory in map coordinates ``(T, d)``. ``nodes[k]`` is the
+    current node at step k and ``references[k]`` the map-frame set point; ``cover``/``plan``
+    are the final ones (with any grown nodes and re-plans).
     """
 
     t: np.ndarray
@@ -122,6 +174,7 @@ class Flight:
     replans: int = 0
     grown: list[int] = field(default_factory=list)
     stats: dict = field(default_factory=dict)
+    positions: np.ndarray | None = None
 
     @property
     def time_to_goal(self) -> float | None:
@@ -132,23 +185,8 @@ class Flight:
         return max((v.depth for v in self.violations), default=0.0)
 
 
-def _tightened(rect: Rect, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of rect shrunk by margin on every side (to its centre line if too thin)."""
-    c = rect.center
-    lo = np.minimum([rect.xmin + margin, rect.zmin + margin], c)
-    hi = np.maximum([rect.xmax - margin, rect.zmax - margin], c)
-    return lo, hi
-
-
-def _inside_depth(rect: Rect, q: Sequence[float]) -> float:
-    """How far q lies outside rect (0 inside)."""
-    dx = max(rect.xmin - q[0], 0.0, q[0] - rect.xmax)
-    dz = max(rect.zmin - q[1], 0.0, q[1] - rect.zmax)
-    return math.hypot(dx, dz)
-
-
 class _Route:
-    """The Algorithm 2 bookkeeping: current node, next node, reference."""
+    """The Algorithm 2 bookkeeping: current node, next node, reference (map frame)."""
 
     def __init__(self, cover: Cover, plan: PathPlan) -> None:
         self.cover, self.plan = cover, plan
@@ -161,7 +199,13 @@ class _Route:
     def goal(self) -> np.ndarray:
         return np.asarray(self.cover.obstacle_map.goal, float)
 
+    @property
+    def node(self) -> AxisBox:
+        """The current node's box."""
+        return self.cover.nodes[self.current]
+
     def _aim(self) -> None:
+        """ref ← the centroid of the overlap with the next node (the goal in the last)."""
         nxt = self.plan.next(self.current) if self.current is not None else None
         if nxt is None:
             self.reference = self.goal
@@ -169,6 +213,7 @@ class _Route:
             self.reference = np.asarray(nxt[1].center, float)
 
     def _replan(self, q: np.ndarray) -> bool:
+        """Dijkstra again from ``q``; currentNode ← the path's node holding it."""
         self.plan = plan_path(self.cover, start=q)
         self.replans += 1
         if not self.plan.found:
@@ -181,21 +226,21 @@ class _Route:
         """Advance along the path for the position q; a reason string if no way on."""
         plan = self.plan
         goal_node = plan.node_indices[-1]
-        if self.current is None:
+        if self.current is None:  # currentNode ← node holding q_curr
             self.current = plan.locate(q)
             if self.current is None:
                 return self._leave_cover(q)
             self._aim()
         if self.current == goal_node or self.cover.nodes[goal_node].contains(q):
-            self.current = goal_node
+            self.current = goal_node  # q_curr ∈ goalNode: ref ← q_goal
             self.reference = self.goal
             return None
         nxt = plan.next(self.current)
         if nxt is not None and self.cover.nodes[nxt[0]].contains(q):
-            self.current = nxt[0]
+            self.current = nxt[0]  # q_curr ∈ nextNode: advance
             self._aim()
             return None
-        if self.cover.nodes[self.current].contains(q):
+        if self.node.contains(q):
             return None
         # Left the current node: find where we are, or grow a node and re-plan.
         located = plan.locate(q)
@@ -204,20 +249,72 @@ class _Route:
             self._aim()
             return None
         if self.cover.contains(q):
-            return None if self._replan(q) else f"no path from ({q[0]:.2f}, {q[1]:.2f})"
+            return None if self._replan(q) else f"no path from {_at(q)}"
         return self._leave_cover(q)
 
     def _leave_cover(self, q: np.ndarray) -> str | None:
+        """q_curr ∉ B: grow a node around it, add it, re-run Dijkstra from it."""
         cover, idx = self.cover.with_grown_node(q)
         if idx is None:
-            return f"cannot grow a node at ({q[0]:.2f}, {q[1]:.2f}): not in free space"
+            return f"cannot grow a node at {_at(q)}: not in free space"
         self.cover = cover
         self.grown.append(idx)
-        return None if self._replan(q) else f"no path from ({q[0]:.2f}, {q[1]:.2f})"
+        return None if self._replan(q) else f"no path from {_at(q)}"
+
+    def step_violation(self, q: np.ndarray) -> float:
+        """How far ``q`` lies outside the current node (0 inside) — moving on into the next
+        node is what the overlap is for, so that counts as inside."""
+        nxt = self.plan.next(self.current)
+        if nxt is not None and self.cover.nodes[nxt[0]].contains(q):
+            return 0.0
+        return self.node.distance_outside(q)
+
+
+def _at(q: np.ndarray) -> str:
+    return "(" + ", ".join(f"{v:.2f}" for v in q) + ")"
+
+
+def _set_point(reference: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               reach: float) -> np.ndarray:
+    """The reference governor: at most ``reach`` from ``q`` towards the reference, inside the
+    tightened node."""
+    gap = reference - q
+    dist = float(functools.reduce(np.hypot, gap))
+    ref = q + gap * (reach / dist) if dist > reach else reference
+    return np.clip(ref, lo, hi)
+
+
+class _Log:
+    """What a flight records, step by step."""
+
+    def __init__(self, x0: np.ndarray) -> None:
+        self.t, self.x = [0.0], [x0.copy()]
+        self.u: list[np.ndarray] = []
+        self.nodes: list[int] = []
+        self.refs: list[np.ndarray] = []
+        self.violations: list[Violation] = []
+
+    def record(self, t: float, x: np.ndarray, u: np.ndarray, route: _Route) -> None:
+        self.t.append(t)
+        self.x.append(x)
+        self.u.append(u)
+        self.nodes.append(route.current)
+        self.refs.append(route.reference.copy())
+
+
+def _outcome(omap: MapBase, q: np.ndarray, speed: float, t: float, goal: np.ndarray,
+             settings: FlightSettings) -> tuple[str, str] | None:
+    """A collision (checked against the raw obstacles, not the cover) or the goal reached."""
+    if not omap.is_free(q):
+        return "collision", f"hit an obstacle at {_at(q)}, t = {t:.2f} s"
+    if np.linalg.norm(q - goal) < settings.goal_tolerance and speed < settings.speed_tolerance:
+        return "reached", ""
+    return None
 
 
 def fly(cover: Cover, plan: PathPlan, plant: PlantLike, controller: TrackingController,
         x0: np.ndarray, *, state_names: Sequence[str], input_names: Sequence[str],
+        axes: StateAxes | None = None,
         settings: FlightSettings = FlightSettings(),
         cancel: threading.Event | None = None,
         progress: Callable[[float], None] | None = None,
@@ -227,96 +324,94 @@ def fly(cover: Cover, plan: PathPlan, plant: PlantLike, controller: TrackingCont
     Parameters
     ----------
     state_names, input_names
-        The model's orders; positions are the states ``x`` and ``z``.
+        The model's orders.
+    axes
+        The map ↔ state tie; default the planar one (``x``, ``z`` with rates ``x_dot``,
+        ``z_dot``).
     diverged
         Optional check of a state; a returned reason ends the flight as ``diverged``.
     """
-    ix, iz = state_names.index("x"), state_names.index("z")
-    ivx, ivz = state_names.index("x_dot"), state_names.index("z_dot")
+    axes = axes or StateAxes(("x", "z"), ("x_dot", "z_dot"), (1.0, 1.0))
+    ipos, ivel = axes.indices(state_names)
     Ts = controller.sample_time
     omap = cover.obstacle_map
     route = _Route(cover, plan)
     rng = np.random.default_rng(settings.noise_seed)
     x = np.asarray(x0, float)
-    ts, xs, us, nodes, refs, violations = [0.0], [x.copy()], [], [], [], []
-    status, reason = "timeout", f"goal not reached within {settings.time_limit:g} s"
+    log = _Log(x)
     if not plan.found:
-        return Flight(np.array(ts), np.array(xs), np.zeros((1, len(input_names))), "no_path",
-                      plan.message, [], np.zeros((0, 2)), [], cover, plan)
-    steps = int(math.ceil(settings.time_limit / Ts))
-    for k in range(steps):
+        return Flight(np.array(log.t), np.array(log.x), np.zeros((1, len(input_names))),
+                      "no_path", plan.message, [], np.zeros((0, cover.dim)), [], cover, plan,
+                      positions=axes.to_map(np.array(log.x), ipos))
+    status, reason = "timeout", f"goal not reached within {settings.time_limit:g} s"
+    for k in range(int(math.ceil(settings.time_limit / Ts))):
         if cancel is not None and cancel.is_set():
             status, reason = "cancelled", "cancelled by a newer request"
             break
-        q = x[[ix, iz]]
+        q = axes.to_map(x, ipos)
         why = route.update(q)
         if why:
             status, reason = "no_path", why
             break
-        lo, hi = _tightened(route.cover.nodes[route.current], settings.margin)
-        ref = route.reference
-        gap = ref - q
-        dist = float(np.hypot(*gap))
-        if dist > settings.reach:
-            ref = q + gap * (settings.reach / dist)
-        ref = np.clip(ref, lo, hi)
-        controller.set_reference({"x": float(ref[0]), "z": float(ref[1])})
-        controller.set_state_bounds({"x": lo[0], "z": lo[1]}, {"x": hi[0], "z": hi[1]}, hard=True)
+        # u ← AdaptiveMPC(q_curr, ref, bounds of currentNode), the bounds tightened
+        lo, hi = route.node.shrunk(settings.margin)
+        ref = _set_point(route.reference, q, lo, hi, settings.reach)
+        controller.set_reference(axes.point(ref))
+        controller.set_state_bounds(*axes.box(lo, hi), hard=True)
         u = np.asarray(controller.step(k * Ts, x), float)
         if settings.noise is not None:
             u = u + settings.noise.sample(rng, input_names)
         u = np.asarray(plant.saturate(u.tolist()))
         x = np.asarray(plant.hold(x.tolist(), u.tolist(), Ts))
         t = (k + 1) * Ts
-        ts.append(t)
-        xs.append(x)
-        us.append(u)
-        nodes.append(route.current)
-        refs.append(route.reference.copy())
-        q = x[[ix, iz]]
-        depth = _inside_depth(route.cover.nodes[route.current], q)
-        nxt = route.plan.next(route.current)
-        if nxt is not None and route.cover.nodes[nxt[0]].contains(q):
-            depth = 0.0  # moving on into the next node is what the overlap is for
+        log.record(t, x, u, route)
+        q = axes.to_map(x, ipos)
+        depth = route.step_violation(q)
         if depth > settings.violation_tolerance:
-            violations.append(Violation(t, route.current, depth))
-        if diverged is not None:
-            why = diverged(x)
-            if why:
-                status, reason = "diverged", why
-                break
-        if not omap.is_free(q):
-            status, reason = "collision", f"hit an obstacle at ({q[0]:.2f}, {q[1]:.2f}), t = {t:.2f} s"
+            log.violations.append(Violation(t, route.current, depth))
+        why = diverged(x) if diverged is not None else None
+        if why:
+            status, reason = "diverged", why
             break
-        speed = math.hypot(x[ivx], x[ivz])
-        if (np.linalg.norm(q - route.goal) < settings.goal_tolerance
-                and speed < settings.speed_tolerance):
-            status, reason = "reached", ""
+        ending = _outcome(omap, q, math.hypot(*axes.to_map(x, ivel)), t, route.goal, settings)
+        if ending:
+            status, reason = ending
             break
         if progress is not None and k % 20 == 0:
             progress(t / settings.time_limit)
-    us.append(us[-1] if us else np.zeros(len(input_names)))
-    return Flight(np.array(ts), np.array(xs), np.array(us), status, reason, nodes,
-                  np.array(refs).reshape(-1, 2), violations, route.cover, route.plan,
-                  route.replans, route.grown, controller.stats())
+    log.u.append(log.u[-1] if log.u else np.zeros(len(input_names)))
+    xs = np.array(log.x)
+    return Flight(np.array(log.t), xs, np.array(log.u), status, reason, log.nodes,
+                  np.array(log.refs).reshape(-1, cover.dim), log.violations, route.cover,
+                  route.plan, route.replans, route.grown, controller.stats(),
+                  positions=axes.to_map(xs, ipos))
 
 
 def flight_dict(f: Flight, state_names: Sequence[str], input_names: Sequence[str]
                 ) -> dict[str, Any]:
     """JSON-ready flight; ``nodes``, ``path``, ``trajectory``, ``violations``, ``status``,
-    ``reason`` are contract keys (issue 4)."""
+    ``reason`` are contract keys (issue 4, the same in 3-D).
+
+    ``trajectory`` holds ``t`` and every model state by name (SI, the model's frame);
+    ``positions`` the flown path in map coordinates by axis name (``x``, ``z`` planar;
+    ``x``, ``y``, ``z`` with z up in 3-D); ``nodes`` and ``references`` are map-frame.
+    """
     def floats(a):
         return [float(v) for v in np.asarray(a, float)]
 
     traj = {"t": floats(f.t)}
     traj.update({n: floats(f.x[:, i]) for i, n in enumerate(state_names)})
+    axes = f.cover.obstacle_map.axes
+    positions = f.positions if f.positions is not None else np.zeros((0, len(axes)))
     return {
         "status": f.status,
         "reason": f.reason,
+        "dimension": f.cover.dim,
         "nodes": [list(map(float, b)) for b in f.cover.bounds],
         "path": [int(i) for i in f.plan.node_indices],
         "references": [floats(r) for r in f.plan.references],
         "trajectory": traj,
+        "positions": {a: floats(positions[:, i]) for i, a in enumerate(axes)},
         "inputs": {n: floats(f.u[:, i]) for i, n in enumerate(input_names)},
         "current_node": [int(n) for n in f.nodes],
         "violations": {"count": len(f.violations), "max_depth_m": f.max_violation,
@@ -327,3 +422,7 @@ def flight_dict(f: Flight, state_names: Sequence[str], input_names: Sequence[str
         "time_to_goal_s": f.time_to_goal,
         "solver": f.stats,
     }
+
+
+__all__ = ["DEFAULT_NOISE", "Flight", "FlightSettings", "InputNoise", "PlantLike", "StateAxes",
+           "TrackingController", "Violation", "fly", "flight_dict"]

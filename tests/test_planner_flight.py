@@ -80,7 +80,8 @@ def test_monte_carlo_runs_through_a_replaceable_executor():
     rows = {r["theta1_deg"]: r for r in s["table"]}
     assert set(rows) == {0.0, 60.0}
     for r in rows.values():
-        total = r["success_rate"] + r["collision_rate"] + r["timeout_rate"] + r["other_failure_rate"]
+        total = (r["success_rate"] + r["collision_rate"] + r["timeout_rate"]
+                 + r["other_failure_rate"])
         assert total == pytest.approx(1.0)
     # same seeds, same answers
     s2 = planning.monte_carlo("thesis", runs=2, initial_angles_deg=(0.0, 60.0), time_limit=90.0)

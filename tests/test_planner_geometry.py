@@ -38,7 +38,8 @@ def _rect_hits_polygon(box, poly, tol=TOL) -> bool:
     """Separating-axis test: do the interiors of an axis-aligned box and a convex polygon meet?"""
     corners = np.array([[box[0], box[2]], [box[1], box[2]], [box[1], box[3]], [box[0], box[3]]])
     edges = np.roll(poly, -1, axis=0) - poly
-    axes = [np.array([1.0, 0.0]), np.array([0.0, 1.0])] + [np.array([e[1], -e[0]]) / np.hypot(*e) for e in edges]
+    axes = [np.array([1.0, 0.0]), np.array([0.0, 1.0])]
+    axes += [np.array([e[1], -e[0]]) / np.hypot(*e) for e in edges]
     for ax in axes:
         a, b = corners @ ax, poly @ ax
         if min(a.max(), b.max()) - max(a.min(), b.min()) <= tol:
@@ -52,7 +53,8 @@ def _box_free(m: ObstacleMap, box, tol=TOL) -> bool:
         return False
     rects, polys = _raw_obstacles(m)
     for r in rects:
-        if min(box[1], r[1]) - max(box[0], r[0]) > tol and min(box[3], r[3]) - max(box[2], r[2]) > tol:
+        if (min(box[1], r[1]) - max(box[0], r[0]) > tol
+                and min(box[3], r[3]) - max(box[2], r[2]) > tol):
             return False
     return not any(_rect_hits_polygon(box, p, tol) for p in polys)
 
@@ -74,6 +76,12 @@ def _area(a) -> float:
 
 def _inside(box, q) -> bool:
     return box[0] <= q[0] <= box[1] and box[2] <= q[1] <= box[3]
+
+
+def _in_any(b, pts):
+    """Points (N, 2) inside any of the rectangles b (k, 4)."""
+    x, z = pts[:, :1], pts[:, 1:]
+    return ((b[:, 0] <= x) & (x <= b[:, 1]) & (b[:, 2] <= z) & (z <= b[:, 3])).any(1)
 
 
 def _nearest_obstacle_vector(m: ObstacleMap, q):
@@ -120,7 +128,8 @@ def maps():
 
 @pytest.fixture(scope="module")
 def covers(maps):
-    return {(name, seed): build_cover(maps[name], seed=seed) for name in SHIPPED for seed in (0, 1, 2)}
+    return {(name, seed): build_cover(maps[name], seed=seed)
+            for name in SHIPPED for seed in (0, 1, 2)}
 
 
 # ---------------------------------------------------------------- termination (5.5)
@@ -166,7 +175,8 @@ def test_samples_are_free_uncovered_and_inside_their_node(covers):
             assert not any(_inside(prev, q) for prev in cover.generated[:g])
         covered = cover.samples[cover.sample_status == planner.SAMPLE_COVERED]
         for q in covered[-10:]:
-            assert any(_inside(b, q) for b in cover.bounds) or any(_inside(b, q) for b in cover.generated)
+            assert (any(_inside(b, q) for b in cover.bounds)
+                    or any(_inside(b, q) for b in cover.generated))
 
 
 def test_no_redundant_nodes(covers):
@@ -234,9 +244,11 @@ def test_grow_node_and_find_node(maps, covers):
     idx = cover.find_nodes(q)
     best = cover.find_node(q)
     assert best in idx
-    depth = [min(q[0] - b[0], b[1] - q[0], q[1] - b[2], b[3] - q[1]) for b in cover.bounds[list(idx)]]
-    assert min(q[0] - cover.bounds[best][0], cover.bounds[best][1] - q[0],
-               q[1] - cover.bounds[best][2], cover.bounds[best][3] - q[1]) == pytest.approx(max(depth))
+    def depth(b):
+        return min(q[0] - b[0], b[1] - q[0], q[1] - b[2], b[3] - q[1])
+
+    deepest = max(depth(b) for b in cover.bounds[list(idx)])
+    assert depth(cover.bounds[best]) == pytest.approx(deepest)
     assert cover.find_node((5.0, 7.0)) is None
 
 
@@ -259,18 +271,21 @@ def test_coverage_fraction(covers):
         pts = rng.uniform([W[0], W[2]], [W[1], W[3]], size=(20000, 2))
         free = m.free_mask(pts)
         b = cover.bounds
-        inb = ((b[:, 0] <= pts[:, :1]) & (pts[:, :1] <= b[:, 1]) & (b[:, 2] <= pts[:, 1:]) & (pts[:, 1:] <= b[:, 3])).any(1)
+        inb = _in_any(b, pts)
         assert cover.coverage == pytest.approx(inb[free].mean(), abs=0.02), name
         assert cover.coverage_method == "exact"
-        assert cover.free_area == pytest.approx(free.mean() * (W[1] - W[0]) * (W[3] - W[2]), rel=0.02)
+        area = (W[1] - W[0]) * (W[3] - W[2])
+        assert cover.free_area == pytest.approx(free.mean() * area, rel=0.02)
 
 
 def test_free_area_is_exact(maps):
     for m in maps.values():
         if not m.has_polygons:
             assert m.obstacle_area() == pytest.approx(planner.union_area(m.rectangles))
-    # overlapping triangle and square: square [0, 2]^2 plus triangle (1, 1), (3, 1), (1, 3) (area 2, overlap [1, 2]^2) -> 5
-    m = ObstacleMap(bounds=(0, 4, 0, 4), obstacles=((0, 2, 0, 2), {"polygon": [[1, 1], [3, 1], [1, 3]]}),
+    # overlapping triangle and square: square [0, 2]^2 plus triangle (1, 1), (3, 1), (1, 3)
+    # (area 2, overlap [1, 2]^2) -> 5
+    m = ObstacleMap(bounds=(0, 4, 0, 4),
+                    obstacles=((0, 2, 0, 2), {"polygon": [[1, 1], [3, 1], [1, 3]]}),
                     start=(3.5, 3.5), goal=(3.8, 0.2))
     assert m.obstacle_area() == pytest.approx(5.0)
     assert m.free_area() == pytest.approx(16 - 5.0)
@@ -314,15 +329,17 @@ def test_path_is_connected_and_joins_start_to_goal(covers):
             ox, oz = _inter(nodes[i], nodes[j])
             assert ox > 0 and oz > 0
             a = plan.overlaps[k]
-            np.testing.assert_allclose(a.as_array(), [max(nodes[i][0], nodes[j][0]), min(nodes[i][1], nodes[j][1]),
-                                                      max(nodes[i][2], nodes[j][2]), min(nodes[i][3], nodes[j][3])])
+            expected = [max(nodes[i][0], nodes[j][0]), min(nodes[i][1], nodes[j][1]),
+                        max(nodes[i][2], nodes[j][2]), min(nodes[i][3], nodes[j][3])]
+            np.testing.assert_allclose(a.as_array(), expected)
             np.testing.assert_allclose(plan.references[k], a.center)
             assert plan.next(i) == (j, a)
             total += _cost(nodes[i], nodes[j])
         assert plan.next(path[-1]) is None
         assert plan.locate(m.goal) == path[-1] and plan.locate(m.start) in path
         if len(path) > 1:
-            assert plan.locate(plan.references[-1]) == path[-1]  # overlap centroid: the later node wins
+            # overlap centroid: the later node wins
+            assert plan.locate(plan.references[-1]) == path[-1]
         assert plan.cost == pytest.approx(total)
         line = plan.polyline
         assert np.allclose(line[0], m.start) and np.allclose(line[-1], m.goal)
@@ -337,7 +354,8 @@ def test_path_is_optimal(covers):
     dist = np.full(n, np.inf)
     for i in plan.cover.find_nodes(cover.obstacle_map.start):
         dist[i] = 0.0
-    edges = [(i, j, _cost(b[i], b[j])) for i in range(n) for j in range(n) if i != j and _overlap_area(b[i], b[j]) > 0]
+    edges = [(i, j, _cost(b[i], b[j])) for i in range(n) for j in range(n)
+             if i != j and _overlap_area(b[i], b[j]) > 0]
     for _ in range(n):
         for i, j, c in edges:
             if dist[i] + c < dist[j]:
@@ -348,11 +366,13 @@ def test_path_is_optimal(covers):
 
 def test_walled_off_goal_gives_no_path():
     d = json.loads((planner.MAPS_DIR / "thesis.json").read_text())
-    d["obstacles"] = d["obstacles"] + [[15, 16, 15, 20], [16, 20, 15, 16]]  # box in the corner around the goal
+    # box in the corner around the goal
+    d["obstacles"] = d["obstacles"] + [[15, 16, 15, 20], [16, 20, 15, 16]]
     m = ObstacleMap.from_dict(d)
     for seed in (0, 1):
         cover = build_cover(m, seed=seed)
-        # the enclosure [16, 20] x [16, 20] gets one node, which touches nothing outside: a singleton
+        # the enclosure [16, 20] x [16, 20] gets one node, which touches nothing outside:
+        # a singleton
         assert cover.removed_singletons
         for g in cover.removed_singletons:
             assert cover.generated[g][0] >= 16 - 1e-9 and cover.generated[g][2] >= 16 - 1e-9
@@ -370,7 +390,7 @@ def _uncovered_free_point(cover):
     xs, zs = np.meshgrid(np.linspace(W[0], W[1], 401)[1:-1], np.linspace(W[2], W[3], 401)[1:-1])
     pts = np.column_stack([xs.ravel(), zs.ravel()])
     b = cover.bounds
-    inb = ((b[:, 0] <= pts[:, :1]) & (pts[:, :1] <= b[:, 1]) & (b[:, 2] <= pts[:, 1:]) & (pts[:, 1:] <= b[:, 3])).any(1)
+    inb = _in_any(b, pts)
     _, dist = m.distances(pts)
     ok = ~inb & m.free_mask(pts) & (dist > 0.01)
     assert ok.any()
@@ -386,7 +406,8 @@ def test_uncovered_goal(covers):
     assert plan.grown_nodes and plan.cover.nodes[plan.grown_nodes[0]].contains(pt)
     if plan.found:
         assert plan.nodes[-1].contains(pt)
-    assert plan_path(cover, goal=(3.0, 4.0)).status == "goal_not_free"  # inside obstacle [2.5, 4.5] x [2.5, 5.5]
+    # inside obstacle [2.5, 4.5] x [2.5, 5.5]
+    assert plan_path(cover, goal=(3.0, 4.0)).status == "goal_not_free"
 
 
 def test_empty_map_is_one_node():
@@ -469,10 +490,13 @@ def _with(**changes):
         (_with(obstacles=[[4, 8, 3, "9"]]), "obstacles[0][3]", "finite number"),
         (_with(obstacles=[[4, 8, 3, True]]), "obstacles[0][3]", "finite number"),
         (_with(start=[2, float("inf")]), "start[1]", "finite"),
-        (_with(obstacles=[{"polygon": [[5, 5], [8, 5], [6, 6], [8, 8], [5, 8]]}]), "obstacles[0].polygon", "convex"),
+        (_with(obstacles=[{"polygon": [[5, 5], [8, 5], [6, 6], [8, 8], [5, 8]]}]),
+         "obstacles[0].polygon", "convex"),
         (_with(obstacles=[{"polygon": [[5, 5], [8, 5]]}]), "obstacles[0].polygon", "at least 3"),
-        (_with(obstacles=[{"polygon": [[5, 5], [8, 5], [6, 7]], "colour": "red"}]), "obstacles[0].colour", "unknown key"),
-        (_with(obstacles=[{"poly": [[5, 5], [8, 5], [6, 7]]}]), "obstacles[0].poly", "did you mean 'polygon'"),
+        (_with(obstacles=[{"polygon": [[5, 5], [8, 5], [6, 7]], "colour": "red"}]),
+         "obstacles[0].colour", "unknown key"),
+        (_with(obstacles=[{"poly": [[5, 5], [8, 5], [6, 7]]}]), "obstacles[0].poly",
+         "did you mean 'polygon'"),
         (_with(start=None), "start", "missing"),
         (_with(name=3), "name", "string"),
         ([1, 2], "map", "JSON object"),
@@ -501,7 +525,8 @@ def test_file_errors(tmp_path):
 
 @pytest.mark.parametrize(
     ("kwargs", "fld"),
-    [({"alpha": 1.5}, "alpha"), ({"p_c": 0}, "p_c"), ({"delta": -0.1}, "delta"), ({"seed": -1}, "seed"),
+    [({"alpha": 1.5}, "alpha"), ({"p_c": 0}, "p_c"), ({"delta": -0.1}, "delta"),
+     ({"seed": -1}, "seed"),
      ({"q_init": (5.0, 7.0)}, "q_init"), ({"overlap_threshold": 2}, "overlap_threshold")],
 )
 def test_cover_parameter_errors(maps, kwargs, fld):

@@ -13,7 +13,8 @@ def add_plan_parser(sub) -> None:
                        epilog="exit status: 0 the flight reached the goal (a Monte Carlo batch: "
                        "it ran); 2 bad input; 3 the flight did not reach the goal (the result "
                        "still prints, with its status and reason)")
-    p.add_argument("map", help="a shipped map name (thesis, narrow_passage, cluttered) or a JSON file")
+    p.add_argument("map", help="a shipped map name (thesis, narrow_passage, cluttered) or a "
+                   "JSON file")
     p.add_argument("--seed", type=int, default=0, help="graph seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", metavar="DIR", help="write JSON and a plotly HTML into DIR")

@@ -18,9 +18,10 @@ def map_figure(omap: dict[str, Any], *, nodes=(), path=(), title: str = "") -> g
     shapes = []
     for i, n in enumerate(nodes):
         on_path = i in set(path)
-        shapes.append({"type": "path", "path": _rect_path(n), "line": {"width": 1,
-                       "color": "#e67e22" if on_path else "#5dade2"},
-                       "fillcolor": "rgba(230,126,34,0.18)" if on_path else "rgba(93,173,226,0.08)"})
+        shapes.append({"type": "path", "path": _rect_path(n),
+                       "line": {"width": 1, "color": "#e67e22" if on_path else "#5dade2"},
+                       "fillcolor": ("rgba(230,126,34,0.18)" if on_path
+                                     else "rgba(93,173,226,0.08)")})
     for ob in omap["obstacles"]:
         if isinstance(ob, dict):
             pts = ob["polygon"]

@@ -64,7 +64,8 @@ def run(*, log: Callable[[str], None] | None = None, quick: bool = False) -> dic
     if log:
         log(f"process pool start-up (2 workers, not counted above): "
             f"{out['montecarlo_pool_startup_s']:.1f} s")
-    out["montecarlo_speedup_2_vs_1"] = out["montecarlo_runs_per_s.2"] / out["montecarlo_runs_per_s.1"]
+    out["montecarlo_speedup_2_vs_1"] = (out["montecarlo_runs_per_s.2"]
+                                        / out["montecarlo_runs_per_s.1"])
     if log:
         log(f"Monte Carlo speed-up with 2 processes: {out['montecarlo_speedup_2_vs_1']:.2f}×")
     return out
