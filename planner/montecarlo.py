@@ -70,8 +70,9 @@ def run_batch(task: Callable[[dict], dict], cases: Sequence[dict], *,
 def summarize(results: Iterable[dict], key: str) -> list[dict[str, Any]]:
     """Per value of ``key`` (e.g. the initial body angle): rates and means.
 
-    Each result needs ``status`` and may have ``violations`` (count), ``max_violation_m``
-    and ``time_to_goal_s``.
+    Each result needs ``status`` and may have ``violations`` (count), ``max_violation_m``,
+    ``time_to_goal_s`` and ``goal_region_time_s`` (when it first came near the goal, None if
+    never; the rows then have ``goal_region_rate`` and ``goal_region_time_mean_s``).
     """
     groups: dict[Any, list[dict]] = {}
     for r in results:
@@ -95,6 +96,10 @@ def summarize(results: Iterable[dict], key: str) -> list[dict[str, Any]]:
             "violations_in_first_node_share": _first_node_share(rs),
             "time_to_goal_mean_s": sum(times) / len(times) if times else None,
         })
+        if any("goal_region_time_s" in r for r in rs):
+            near = [r["goal_region_time_s"] for r in rs if r.get("goal_region_time_s") is not None]
+            rows[-1]["goal_region_rate"] = len(near) / n
+            rows[-1]["goal_region_time_mean_s"] = sum(near) / len(near) if near else None
     return rows
 
 

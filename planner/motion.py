@@ -139,6 +139,12 @@ class FlightSettings:
     """m by which the node bounds given to the controller are shrunk (constraint
     tightening): the prediction model is linear, the plant is not, and nodes end within
     one expansion step (δ) of an obstacle. Violations are counted against the true node."""
+    hold: bool = False
+    """Widen the tightened box, face by face, to hold the set point (overlap centroid or
+    goal) and the vehicle's position now and one sample ahead — never beyond the node
+    itself (thesis-notes §14.6). Without it a thin overlap (under ``margin`` from the
+    node's face) or a goal near an obstacle lies outside the box and is never reached, and
+    entering a node across its tightened face makes the hard QP infeasible."""
 
 
 @dataclass
@@ -274,6 +280,19 @@ def _at(q: np.ndarray) -> str:
     return "(" + ", ".join(f"{v:.2f}" for v in q) + ")"
 
 
+def _constraint_box(node: AxisBox, q: np.ndarray, v: np.ndarray, Ts: float,
+                    reference: np.ndarray, settings: FlightSettings
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The hard position bounds ``(lo, hi)``: the node shrunk by the margin (constraint
+    tightening), widened to hold set point and vehicle when ``settings.hold``."""
+    lo, hi = node.shrunk(settings.margin)
+    if settings.hold:
+        ahead = q + v * Ts
+        lo = np.maximum(np.minimum.reduce([lo, reference, q, ahead]), node.lo)
+        hi = np.minimum(np.maximum.reduce([hi, reference, q, ahead]), node.hi)
+    return lo, hi
+
+
 def _set_point(reference: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                reach: float) -> np.ndarray:
     """The reference governor: at most ``reach`` from ``q`` towards the reference, inside the
@@ -354,7 +373,8 @@ def fly(cover: Cover, plan: PathPlan, plant: PlantLike, controller: TrackingCont
             status, reason = "no_path", why
             break
         # u ← AdaptiveMPC(q_curr, ref, bounds of currentNode), the bounds tightened
-        lo, hi = route.node.shrunk(settings.margin)
+        lo, hi = _constraint_box(route.node, q, axes.to_map(x, ivel), Ts, route.reference,
+                                 settings)
         ref = _set_point(route.reference, q, lo, hi, settings.reach)
         controller.set_reference(axes.point(ref))
         controller.set_state_bounds(*axes.box(lo, hi), hard=True)

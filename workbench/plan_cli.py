@@ -1,4 +1,8 @@
-"""``workbench plan MAP``: build the graph, search it, fly it; or a Monte Carlo batch."""
+"""``workbench plan MAP``: build the graph, search it, fly it; or a Monte Carlo batch.
+
+Planar maps are flown by the bi-rotors, 3-D maps by the quadrotors (thesis-notes §14.6); the
+JSON keys are the same for both.
+"""
 
 from __future__ import annotations
 
@@ -13,17 +17,23 @@ def add_plan_parser(sub) -> None:
                        epilog="exit status: 0 the flight reached the goal (a Monte Carlo batch: "
                        "it ran); 2 bad input; 3 the flight did not reach the goal (the result "
                        "still prints, with its status and reason)")
-    p.add_argument("map", help="a shipped map name (thesis, narrow_passage, cluttered) or a "
-                   "JSON file")
+    p.add_argument("map", help="a shipped map name (planar: thesis, narrow_passage, cluttered; "
+                   "3-D: pillar_forest, wall_window, warehouse) or a JSON file")
     p.add_argument("--seed", type=int, default=0, help="graph seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.add_argument("--out", metavar="DIR", help="write JSON and a plotly HTML into DIR")
+    p.add_argument("--out", metavar="DIR", help="write JSON and a plotly HTML into DIR "
+                   "(3-D maps: a 3-D scene)")
     p.add_argument("--monte-carlo", type=int, metavar="N", dest="monte_carlo",
                    help="N noisy runs per initial body angle; prints the summary table")
     p.add_argument("--theta1", type=float, action="append", metavar="DEG",
-                   help="initial body angle in degrees; repeatable with --monte-carlo only "
-                   "(one batch per angle), a single flight takes one")
-    p.add_argument("--model", default="birotor_appendage", help="birotor_appendage | birotor")
+                   help="planar maps: initial body angle θ1 in degrees; repeatable with "
+                   "--monte-carlo only (one batch per angle), a single flight takes one")
+    p.add_argument("--pitch", type=float, action="append", metavar="DEG",
+                   help="3-D maps: the quadrotor's initial pitch θ in degrees; repeatable "
+                   "like --theta1")
+    p.add_argument("--model", default=None,
+                   help="planar maps: birotor_appendage (default) | birotor; 3-D maps: "
+                   "quadrotor_appendage (default) | quadrotor")
     p.add_argument("--preset", default="thesis", help="thesis | consistent")
     p.add_argument("--processes", type=int, default=1, help="Monte Carlo worker processes")
     p.add_argument("--time-limit", type=float, default=60.0, dest="time_limit",
@@ -31,20 +41,36 @@ def add_plan_parser(sub) -> None:
     p.set_defaults(func=_cmd_plan)
 
 
-def _cmd_plan(args: argparse.Namespace) -> int:
+_ANGLE_OPTIONS = {"theta1": "--theta1", "theta": "--pitch"}
+
+
+def _angles(args: argparse.Namespace, angle_state: str) -> list[float] | None:
+    """The initial body angles given, checked against the map's dimension."""
     from models import ConfigError
 
+    mine = _ANGLE_OPTIONS[angle_state]
+    for state, option in _ANGLE_OPTIONS.items():
+        if state != angle_state and getattr(args, option[2:]):
+            raise ConfigError(option, f"does not apply to this map; its vehicle's initial body "
+                                      f"angle is {mine} DEG")
+    angles = getattr(args, mine[2:])
+    if args.monte_carlo is None and angles and len(angles) > 1:
+        raise ConfigError(mine, "a single flight takes one initial angle (got "
+                          f"{', '.join(f'{a:g}' for a in angles)}); repeat {mine} "
+                          "only with --monte-carlo N")
+    return angles
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
     from . import planning
 
-    if args.monte_carlo is None and args.theta1 and len(args.theta1) > 1:
-        raise ConfigError("--theta1", "a single flight takes one initial angle (got "
-                          f"{', '.join(f'{a:g}' for a in args.theta1)}); repeat --theta1 "
-                          "only with --monte-carlo N")
+    omap = planning.load_map(args.map)
+    veh, model = planning.vehicles_for(omap, args.model)
+    angles = _angles(args, veh.angle_state)
     if args.monte_carlo is not None:
-        angles = args.theta1 or list(planning.MONTE_CARLO_ANGLES)
         summary = planning.monte_carlo(
-            args.map, runs=args.monte_carlo, initial_angles_deg=angles, seed=args.seed,
-            model=args.model, preset=args.preset, processes=args.processes,
+            omap, runs=args.monte_carlo, initial_angles_deg=angles, seed=args.seed,
+            model=model, preset=args.preset, processes=args.processes,
             time_limit=args.time_limit,
             progress=None if args.json else _progress)
         if not args.json:
@@ -57,8 +83,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(summary))
         return 0
-    initial = {"theta1": args.theta1[0]} if args.theta1 else None
-    result = planning.fly(args.map, seed=args.seed, initial=initial, model=args.model,
+    initial = {veh.angle_state: angles[0]} if angles else None
+    result = planning.fly(omap, seed=args.seed, initial=initial, model=model,
                           preset=args.preset, time_limit=args.time_limit)
     data = result.to_dict()
     if args.out:
@@ -71,7 +97,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         f = result.flight
         print(f"{result.cover.obstacle_map.name or args.map}: {len(result.cover.nodes)} nodes "
               f"(coverage {result.cover.coverage:.1%}), path {list(f.plan.node_indices)}")
-        print(f"flight: {f.status}" + (f" ({f.reason})" if f.reason else "")
+        print(f"flight ({model}): {f.status}" + (f" ({f.reason})" if f.reason else "")
               + f", {f.t[-1]:.2f} s, {len(f.violations)} node-constraint violations "
               f"(max {f.max_violation:.3f} m), {f.replans} re-plans")
     return 0 if result.status == "reached" else 3

@@ -276,6 +276,8 @@ def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, 
     from .planning_plots import flight_figure, map_figure, monte_carlo_figure
 
     d = exp.data
+    if d.get("dimension") == 3:
+        return _run_planner_3d(exp, mc_runs, progress)
     cells: list[Cell] = []
     checks: list[tuple[str, str, str]] = []
     figures: list = []
@@ -339,6 +341,108 @@ def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, 
                            f"{'confirmed' if share > 0.5 else 'not confirmed'}"))
         figures.append(monte_carlo_figure(summary))
     return cells, checks, figures
+
+
+def _run_planner_3d(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, list, list]:
+    """MPC-Graph in 3-D (not in the thesis, thesis-notes §14.6): per map and quadrotor the
+    nominal flight; a Monte Carlo table per quadrotor and θ(0); does the appendage help?"""
+    from . import planning
+    from .planning_plots import flight_figure, monte_carlo_figure
+
+    d = exp.data
+    cells: list[Cell] = []
+    checks: list[tuple[str, str, str]] = []
+    figures: list = []
+    preset = exp.presets[0]
+    vehicles = d.get("models", list(planning.PLANNER_MODELS_3D))
+    for map_name in d["maps"]:
+        for model in vehicles:
+            r = planning.fly(map_name, seed=d.get("seed", 0), model=model, preset=preset,
+                             time_limit=d.get("time_limit", 90.0))
+            f = r.flight
+            for label, value in (("nodes", len(r.cover.nodes)),
+                                 ("coverage %", 100 * r.cover.coverage),
+                                 ("path nodes", len(f.plan.node_indices)),
+                                 ("nominal flight", f.status),
+                                 ("time to goal s", f.time_to_goal),
+                                 ("node-constraint violations", len(f.violations)),
+                                 ("re-plans", f.replans)):
+                text = value if isinstance(value, str) else fmt(value)
+                cells.append(Cell(map_name, f"{model}, nominal", label, "—", text,
+                                  "not in the thesis"))
+            ok = f.status == "reached" and not f.violations
+            checks.append((f"3-D {map_name}, {model}: the nominal run reaches the goal with no "
+                           "collision and no node-constraint violation", preset,
+                           f"{f.status}, {len(f.violations)} violations: "
+                           f"{'confirmed' if ok else 'not confirmed'}"))
+            if model == vehicles[0]:
+                figures.append(flight_figure(r))
+    mc = d.get("monte_carlo")
+    if not mc:
+        return cells, checks, figures
+    runs = mc_runs or mc["runs"]
+    rates: dict[str, tuple[float, float | None]] = {}
+    for model in vehicles:
+        if progress:
+            progress(f"  Monte Carlo 3-D ({model}): {runs} runs × {len(mc['angles'])} angles "
+                     f"on {mc['map']}")
+        summary = planning.monte_carlo(
+            mc["map"], runs=runs, initial_angles_deg=mc["angles"], seed=d.get("seed", 0),
+            model=model, preset=preset, processes=mc.get("processes", 2),
+            time_limit=mc.get("time_limit", 90.0))
+        for row in summary["table"]:
+            for label, key in (("success %", "success_rate"), ("collision %", "collision_rate"),
+                               ("timeout %", "timeout_rate"),
+                               ("runs with violations %", "violation_rate"),
+                               ("deepest violation m", "violation_depth_max_m"),
+                               ("mean time to goal s", "time_to_goal_mean_s"),
+                               (f"within {planning.GOAL_REGION:g} m of the goal %",
+                                "goal_region_rate"),
+                               (f"mean time to within {planning.GOAL_REGION:g} m s",
+                                "goal_region_time_mean_s")):
+                v = row.get(key)
+                v = None if v is None else (100 * v if label.endswith("%") else v)
+                cells.append(Cell(f"θ(0) = {row[summary['angle_key']]:g}°",
+                                  f"{model}, Monte Carlo ({row['runs']} runs)", label, "—",
+                                  fmt(v), "not in the thesis"))
+        done = summary["runs"]
+        n = max(len(done), 1)
+        near = [x["goal_region_time_s"] for x in done if x["goal_region_time_s"] is not None]
+        rates[model] = {"success": sum(x["status"] == "reached" for x in done) / n,
+                        "near": len(near) / n,
+                        "time": sum(near) / len(near) if near else None,
+                        "collision": sum(x["status"] == "collision" for x in done) / n}
+        figures.append(monte_carlo_figure(summary))
+    if len(vehicles) == 2:
+        checks += _appendage_checks_3d(rates, preset, planning.GOAL_REGION)
+    return cells, checks, figures
+
+
+def _appendage_checks_3d(rates: dict[str, dict[str, Any]], preset: str,
+                         region: float) -> list[tuple[str, str, str]]:
+    """Does the appendage help in 3-D? Its quadrotor against the conventional one, over all
+    Monte Carlo runs: goal reached (strict test), near the goal, collisions, time."""
+    (app, a), (conv, c) = rates.items()
+
+    def verdict(ok: bool) -> str:
+        return "confirmed" if ok else "not confirmed"
+
+    out = [(f"3-D (not in the thesis): under input noise {app} passes the goal test (0.05 m, "
+            f"0.05 m/s) at least as often as {conv}", preset,
+            f"{a['success']:.0%} against {c['success']:.0%} of all runs: "
+            f"{verdict(a['success'] >= c['success'])}"),
+           (f"3-D (not in the thesis): {app} comes within {region:g} m of the goal at least as "
+            f"often as {conv}", preset, f"{a['near']:.0%} against {c['near']:.0%}: "
+                                        f"{verdict(a['near'] >= c['near'])}"),
+           (f"3-D (not in the thesis): {app} collides no more often than {conv}", preset,
+            f"{a['collision']:.0%} against {c['collision']:.0%}: "
+            f"{verdict(a['collision'] <= c['collision'])}")]
+    if a["time"] is not None and c["time"] is not None:
+        out.append((f"3-D (not in the thesis): {app} gets within {region:g} m of the goal no "
+                    f"later than {conv} on average", preset,
+                    f"{a['time']:.2f} s against {c['time']:.2f} s: "
+                    f"{verdict(a['time'] <= c['time'])}"))
+    return out
 
 
 def evaluate(exp: Experiment, runner: Runner | None = None, *, mc_runs: int | None = None,
