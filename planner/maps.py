@@ -58,6 +58,7 @@ __all__ = [
     "MapBase",
     "ObstacleMap",
     "Rect",
+    "check_shipped_map",
     "list_maps",
     "load_map",
     "load_shipped_map",
@@ -588,8 +589,8 @@ def list_maps(dimension: int | None = 2) -> tuple[str, ...]:
                  if dimension is None or _shipped_dimension(p) == dimension)
 
 
-def load_shipped_map(name: Any, *, dimension: int | None = 2, field: str = "map") -> MapBase:
-    """A shipped map by its name only (never a path): what a browser may choose.
+def check_shipped_map(name: Any, *, dimension: int | None = 2, field: str = "map") -> str:
+    """``name`` if it is a shipped map's name (never a path): what a browser may choose.
 
     Parameters
     ----------
@@ -603,14 +604,25 @@ def load_shipped_map(name: Any, *, dimension: int | None = 2, field: str = "map"
     Raises
     ------
     ConfigError
-        ``field`` unless ``name`` is one of :func:`list_maps`.
+        ``field`` unless ``name`` is one of :func:`list_maps`, with a suggestion.
     """
     available = list_maps(dimension)
-    if not isinstance(name, str) or name not in available:
-        raise ConfigError(field, f"{str(name)[:100]!r} is not a shipped map"
-                                 f"{did_you_mean(name, available)}; choose one of "
+    if isinstance(name, str) and name in available:
+        return name
+    if isinstance(name, str) and name in list_maps(None):
+        kind = {2: "planar", 3: "3-D"}
+        raise ConfigError(field, f"{name!r} is a {kind[5 - dimension]} map; a "
+                                 f"{kind[dimension]} one is needed: choose one of "
                                  f"{', '.join(available)}")
-    return map_from_json(MAPS_DIR / f"{name}.json")
+    raise ConfigError(field, f"{str(name)[:100]!r} is not a shipped map"
+                             f"{did_you_mean(name, available)}; choose one of "
+                             f"{', '.join(available)}")
+
+
+def load_shipped_map(name: Any, *, dimension: int | None = 2, field: str = "map") -> MapBase:
+    """A shipped map by its name only (never a path), checked by :func:`check_shipped_map`."""
+    return map_from_json(MAPS_DIR / f"{check_shipped_map(name, dimension=dimension, field=field)}"
+                                    ".json")
 
 
 def load_map(name_or_path: str | Path) -> MapBase:

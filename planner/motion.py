@@ -320,6 +320,16 @@ class _Log:
         self.nodes.append(route.current)
         self.refs.append(route.reference.copy())
 
+    def flight(self, status: str, reason: str, route: _Route, stats: dict,
+               axes: StateAxes, ipos: Sequence[int], n_inputs: int) -> Flight:
+        """The :class:`Flight` (the last input repeated, so ``u`` has a row per sample)."""
+        u = self.u + [self.u[-1] if self.u else np.zeros(n_inputs)]
+        xs = np.array(self.x)
+        return Flight(np.array(self.t), xs, np.array(u), status, reason, self.nodes,
+                      np.array(self.refs).reshape(-1, route.cover.dim), self.violations,
+                      route.cover, route.plan, route.replans, route.grown, stats,
+                      positions=axes.to_map(xs, ipos))
+
 
 def _outcome(omap: MapBase, q: np.ndarray, speed: float, t: float, goal: np.ndarray,
              settings: FlightSettings) -> tuple[str, str] | None:
@@ -329,6 +339,40 @@ def _outcome(omap: MapBase, q: np.ndarray, speed: float, t: float, goal: np.ndar
     if np.linalg.norm(q - goal) < settings.goal_tolerance and speed < settings.speed_tolerance:
         return "reached", ""
     return None
+
+
+def _command(controller: TrackingController, route: _Route, q: np.ndarray, v: np.ndarray,
+             axes: StateAxes, settings: FlightSettings) -> None:
+    """What ``AdaptiveMPC(q_curr, ref, bounds of currentNode)`` is given: the governed set
+    point and the tightened node box, as model states."""
+    lo, hi = _constraint_box(route.node, q, v, controller.sample_time, route.reference,
+                             settings)
+    ref = _set_point(route.reference, q, lo, hi, settings.reach)
+    controller.set_reference(axes.point(ref))
+    controller.set_state_bounds(*axes.box(lo, hi), hard=True)
+
+
+def _apply(plant: PlantLike, u: np.ndarray, x: np.ndarray, Ts: float,
+           settings: FlightSettings, rng: np.random.Generator,
+           input_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The input (with any noise, saturated) held for one sample on the plant: ``(x, u)``."""
+    if settings.noise is not None:
+        u = u + settings.noise.sample(rng, input_names)
+    u = np.asarray(plant.saturate(u.tolist()))
+    return np.asarray(plant.hold(x.tolist(), u.tolist(), Ts)), u
+
+
+def _check(log: _Log, route: _Route, q: np.ndarray, speed: float, x: np.ndarray, t: float,
+           settings: FlightSettings,
+           diverged: Callable[[np.ndarray], str | None] | None) -> tuple[str, str] | None:
+    """After a step: count a node-constraint violation; the flight's end, if it ended."""
+    depth = route.step_violation(q)
+    if depth > settings.violation_tolerance:
+        log.violations.append(Violation(t, route.current, depth))
+    why = diverged(x) if diverged is not None else None
+    if why:
+        return "diverged", why
+    return _outcome(route.cover.obstacle_map, q, speed, t, route.goal, settings)
 
 
 def fly(cover: Cover, plan: PathPlan, plant: PlantLike, controller: TrackingController,
@@ -353,58 +397,36 @@ def fly(cover: Cover, plan: PathPlan, plant: PlantLike, controller: TrackingCont
     axes = axes or StateAxes(("x", "z"), ("x_dot", "z_dot"), (1.0, 1.0))
     ipos, ivel = axes.indices(state_names)
     Ts = controller.sample_time
-    omap = cover.obstacle_map
     route = _Route(cover, plan)
     rng = np.random.default_rng(settings.noise_seed)
     x = np.asarray(x0, float)
     log = _Log(x)
-    if not plan.found:
-        return Flight(np.array(log.t), np.array(log.x), np.zeros((1, len(input_names))),
-                      "no_path", plan.message, [], np.zeros((0, cover.dim)), [], cover, plan,
-                      positions=axes.to_map(np.array(log.x), ipos))
     status, reason = "timeout", f"goal not reached within {settings.time_limit:g} s"
-    for k in range(int(math.ceil(settings.time_limit / Ts))):
+    if not plan.found:
+        status, reason = "no_path", plan.message
+    for k in range(int(math.ceil(settings.time_limit / Ts)) if plan.found else 0):
         if cancel is not None and cancel.is_set():
             status, reason = "cancelled", "cancelled by a newer request"
             break
         q = axes.to_map(x, ipos)
-        why = route.update(q)
+        why = route.update(q)  # goal node / next node / leave the cover
         if why:
             status, reason = "no_path", why
             break
-        # u ← AdaptiveMPC(q_curr, ref, bounds of currentNode), the bounds tightened
-        lo, hi = _constraint_box(route.node, q, axes.to_map(x, ivel), Ts, route.reference,
-                                 settings)
-        ref = _set_point(route.reference, q, lo, hi, settings.reach)
-        controller.set_reference(axes.point(ref))
-        controller.set_state_bounds(*axes.box(lo, hi), hard=True)
-        u = np.asarray(controller.step(k * Ts, x), float)
-        if settings.noise is not None:
-            u = u + settings.noise.sample(rng, input_names)
-        u = np.asarray(plant.saturate(u.tolist()))
-        x = np.asarray(plant.hold(x.tolist(), u.tolist(), Ts))
+        _command(controller, route, q, axes.to_map(x, ivel), axes, settings)
+        x, u = _apply(plant, np.asarray(controller.step(k * Ts, x), float), x, Ts, settings,
+                      rng, input_names)
         t = (k + 1) * Ts
         log.record(t, x, u, route)
-        q = axes.to_map(x, ipos)
-        depth = route.step_violation(q)
-        if depth > settings.violation_tolerance:
-            log.violations.append(Violation(t, route.current, depth))
-        why = diverged(x) if diverged is not None else None
-        if why:
-            status, reason = "diverged", why
-            break
-        ending = _outcome(omap, q, math.hypot(*axes.to_map(x, ivel)), t, route.goal, settings)
+        ending = _check(log, route, axes.to_map(x, ipos), math.hypot(*axes.to_map(x, ivel)), x,
+                        t, settings, diverged)
         if ending:
             status, reason = ending
             break
         if progress is not None and k % 20 == 0:
             progress(t / settings.time_limit)
-    log.u.append(log.u[-1] if log.u else np.zeros(len(input_names)))
-    xs = np.array(log.x)
-    return Flight(np.array(log.t), xs, np.array(log.u), status, reason, log.nodes,
-                  np.array(log.refs).reshape(-1, cover.dim), log.violations, route.cover,
-                  route.plan, route.replans, route.grown, controller.stats(),
-                  positions=axes.to_map(xs, ipos))
+    stats = controller.stats() if plan.found else {}
+    return log.flight(status, reason, route, stats, axes, ipos, len(input_names))
 
 
 def flight_dict(f: Flight, state_names: Sequence[str], input_names: Sequence[str]

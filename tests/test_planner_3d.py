@@ -135,6 +135,19 @@ def test_shipped_3d_maps_are_told_apart_by_their_bounds(maps):
     assert isinstance(planner.load_map("thesis"), planner.ObstacleMap)
 
 
+def test_a_browser_picks_3d_maps_by_name_only():
+    assert planner.load_shipped_map("warehouse", dimension=3).name == "warehouse"
+    with pytest.raises(ConfigError) as info:
+        planner.load_shipped_map("warehouse", field="planner.map")  # the planar list
+    assert info.value.field == "planner.map" and "is a 3-D map" in info.value.message
+    for bad in ("../static/maps/warehouse", "wall_windo", 3):
+        with pytest.raises(ConfigError) as info:
+            planner.load_shipped_map(bad, dimension=3)
+        assert info.value.field == "map" and "not a shipped map" in info.value.message
+    assert "did you mean 'wall_window'" in str(
+        pytest.raises(ConfigError, planner.load_shipped_map, "wall_windo", dimension=3).value)
+
+
 def _wall_dict():
     return json.loads((planner.MAPS_DIR / "wall_window.json").read_text())
 
@@ -442,3 +455,21 @@ def test_a_model_of_the_other_dimension_is_one_line_naming_model(map_name, model
     assert p.returncode == 2
     lines = p.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: model:"), p.stderr
+
+
+def test_box_mesh_is_the_boxes_faces():
+    from workbench.planning_plots import box_mesh
+
+    boxes = [[0, 1, 0, 2, 0, 3], [5, 6, 5, 6, 5, 6]]
+    mesh = box_mesh(boxes, color="grey", opacity=0.5, name="b")
+    verts = np.column_stack([mesh.x, mesh.y, mesh.z])
+    tri = np.column_stack([mesh.i, mesh.j, mesh.k])
+    assert len(verts) == 16 and len(tri) == 24
+    for b, corners in zip(boxes, (verts[:8], verts[8:])):
+        expected = {(x, y, z) for x in b[0:2] for y in b[2:4] for z in b[4:6]}
+        assert {tuple(v) for v in corners} == expected
+    for t in tri:  # each triangle lies on one face of its box: a shared coordinate at a bound
+        pts = verts[t]
+        assert any(np.ptp(pts[:, axis]) == 0 for axis in range(3))
+    faces = {tuple(sorted(t)) for t in tri[:12]}
+    assert len(faces) == 12
