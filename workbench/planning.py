@@ -370,7 +370,7 @@ def monte_carlo_table(summary: dict[str, Any]) -> str:
     key = summary.get("angle_key", "theta1_deg")
     head = (f"{_ANGLE_LABEL.get(key, key):>10}{'runs':>6}{'success':>9}{'collision':>10}"
             f"{'timeout':>9}{'violating':>10}{'viol. depth m':>14}{'time to goal s':>15}"
-            f"{f'within {GOAL_REGION:g} m':>13}{'after s':>9}")
+            f"{f'within {GOAL_REGION:g} m':>15}{'after s':>9}")
     lines = [head]
     for r in summary["table"]:
         ttg = "—" if r["time_to_goal_mean_s"] is None else f"{r['time_to_goal_mean_s']:.2f}"
@@ -379,6 +379,6 @@ def monte_carlo_table(summary: dict[str, Any]) -> str:
         lines.append(f"{r[key]:>10.0f}{r['runs']:>6}{r['success_rate']:>9.0%}"
                      f"{r['collision_rate']:>10.0%}{r['timeout_rate']:>9.0%}"
                      f"{r['violation_rate']:>10.0%}{r['violation_depth_max_m']:>14.3f}{ttg:>15}"
-                     f"{'—' if region is None else f'{region:.0%}':>13}"
+                     f"{'—' if region is None else f'{region:.0%}':>15}"
                      f"{'—' if t_region is None else f'{t_region:.2f}':>9}")
     return "\n".join(lines)
