@@ -53,6 +53,9 @@ WEIGHTINGS = ("si", "scaled")
 weight on SI variables (the default); ``scaled`` — MATLAB's toolbox convention, each
 weight multiplying its variable divided by a scale factor, inside the square."""
 
+HARD_FIRST_MAX_ITER = 500
+"""OSQP iterations a cold solve's hard-first attempt may take (it needs 40–110)."""
+
 SQP_MAX_ITER = 10
 """NMPC: at most this many QPs per step."""
 SQP_TOL = 3e-3
@@ -717,7 +720,12 @@ class MPC:
         qp, solver, L = self.qp, self._solver, self.layout
         qp.set_slack_caps(np.zeros(len(self.bounded)))
         solver.update(u=qp.u)
+        # A shortcut, not a second full solve: where it does not converge quickly (an
+        # infeasible hard problem, after an LQR fallback) the soft solve takes over. Left to
+        # the cold cap, the two once took 20 000 iterations (0.7 s) in a planner flight.
+        solver.update_settings(max_iter=min(HARD_FIRST_MAX_ITER, self._cold_settings["max_iter"]))
         res = solver.solve(raise_error=False)
+        solver.update_settings(max_iter=self._cold_settings["max_iter"])
         iters = res.info.iter
         self._apply_caps()
         solver.update(u=qp.u)

@@ -179,6 +179,11 @@ class FlightResult:
         return json.dumps(self.to_dict(), **kw)
 
 
+TRACKER_POSITION_WEIGHT = 10.0
+"""Output weight on the positions (Tables 6.4/6.7: 1, on SI variables). The goal test asks
+for 0.05 m and 0.05 m/s at once under input noise of 1.1 N per rotor; with 1 the vehicle
+jitters about 0.2 m around the goal and 0–10 % of noisy runs on the thesis map pass the
+test within 60 s; with 10 all of 8 did (and the nominal flights take 25 s instead of 45)."""
 TRACKER_APPENDAGE_WEIGHT = 1.0
 """Output weight on θ2 and θ̇2 (Table 6.4: 0.1). Without a reaction on the body (E2) the
 A-MPC otherwise swings the appendage over the top on long flights. (Q2's appendage states
@@ -188,15 +193,19 @@ already weigh 1, thesis-notes R4.)"""
 def tracker(model: models.Model, *, mode: str = "ampc"):
     """The thesis' A-MPC (Table 6.4; Table 6.7 for the quadrotors) set up for tracking
     (thesis-notes §14.4, §14.6): the current node's bounds are hard position constraints,
-    softened with the same exact penalty when noise makes them infeasible (counted). One [R]
-    change for flights of tens of metres, recorded in the result: appendage output weights
-    of TRACKER_APPENDAGE_WEIGHT; OSQP stops at 400 iterations so an infeasible QP is detected
-    and softened quickly."""
+    softened with the same exact penalty when noise makes them infeasible (counted). Two [R]
+    changes for flights of tens of metres (thesis-notes R14): output weights of
+    TRACKER_POSITION_WEIGHT on the positions and TRACKER_APPENDAGE_WEIGHT on the appendage
+    states; OSQP stops at 400 iterations so an infeasible QP is detected and softened
+    quickly."""
     from controllers.mpc import THESIS_MPC, thesis_mpc
 
     weights = list(THESIS_MPC[model.name]["output_weights"])
     for name in model.spec.appendage_states:
         weights[model.state_index(name)] = TRACKER_APPENDAGE_WEIGHT
+    for name in ("x", "y", "z"):
+        if name in model.state_names:
+            weights[model.state_index(name)] = TRACKER_POSITION_WEIGHT
     return thesis_mpc(model, mode=mode, soften_on_infeasible=True, output_weights=weights,
                       solver_settings={"max_iter": 400})
 

@@ -58,11 +58,16 @@ GOALS: dict[str, float] = {
     "ampc_first_move_gap_vs_cvxpy_n.quadrotor_appendage": 0.1,
     "nmpc_step_ms_median.birotor_appendage": 5.0,
     "nmpc_cost_gap_vs_ipopt.birotor_appendage": 0.01,
+    # The 3-D planner (issue 12), per shipped 3-D map.
+    **{f"planner3d_graph_ms.{name}": 500.0 for name in ("wall_window", "warehouse",
+                                                         "pillar_forest")},
 }
 """Upper bounds the README promises: a figure above its bound is counted as missed."""
 
 GOALS_AT_LEAST: dict[str, float] = {
     "nmpc_speedup_vs_ipopt.birotor_appendage": 10.0,
+    **{f"planner3d_flight_rtf.{name}": 5.0 for name in ("wall_window", "warehouse",
+                                                         "pillar_forest")},
 }
 """Lower bounds: a figure below its bound is counted as missed."""
 """Upper bounds the README promises; a figure above its bound is a missed goal."""

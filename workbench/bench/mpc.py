@@ -230,9 +230,10 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
         for A-MPC also ``ampc_speedup_vs_cvxpy_dpp`` (the headline: cvxpy with Parameters,
         built once), ``ampc_speedup_vs_baseline`` (cvxpy rebuilt every step),
         ``ampc_first_move_gap_vs_cvxpy_n`` (largest |first move − cvxpy's| over the replayed
-        steps, N or N·m; both solve the same QP with OSQP at eps 1e-4 on differently
-        scaled data: up to ≈0.1 is the two solvers' tolerance), ``ampc_run10s_s`` (wall time of the 10 s run,
-        plant included). Keys end in ``.<model>``; NaN where cvxpy is missing.
+        steps, N or N·m; both solve the same QP with OSQP at eps 1e-4 on
+        differently scaled data: up to ≈0.1 is the two solvers' tolerance),
+        ``ampc_run10s_s`` (wall time of the 10 s run, plant included). Keys end in
+        ``.<model>``; NaN where cvxpy is missing.
     """
     model = models.get(model_name, preset)
     x0 = initial_state(model)
