@@ -1,4 +1,4 @@
-"""``workbench`` command line: run, reproduce, bench, serve, plan.
+"""``workbench`` command line: run, reproduce, bench, serve, plan, sweep, regress.
 
 Bad input ends in one line ``error: <field>: <what is allowed>`` and exit status 2.
 """
@@ -109,6 +109,84 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 3 if figures["bench_failures"] or figures["bench_goals_missed"] else 0
 
 
+def _runner_options(args: argparse.Namespace) -> tuple[int | None, str | None]:
+    """(processes, scheduler) of ``--processes`` / ``--scheduler``: one or the other."""
+    from models import ConfigError
+
+    if args.processes is not None and args.scheduler is not None:
+        raise ConfigError("--processes", "the Dask cluster's workers run the jobs with "
+                          "--scheduler; --processes sizes the local pool only")
+    return args.processes, args.scheduler
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from . import batch
+    from .study import ResultStore, Study, StudyResult, run_study, study_path, summary_text
+    from .study import write_report
+
+    processes, scheduler = _runner_options(args)
+    study = Study.from_file(study_path(args.study))  # every point checked before any runs
+    out = Path(args.out)
+    shown = batch.TerminalProgress(sys.stderr, unit="points")
+    print(f"sweep {study.name}: {len(study.points())} grid points"
+          + (" with the conventional partner" if study.partner else "") + f" → {out}",
+          file=sys.stderr)
+    try:
+        result = run_study(study, out=out, resume=args.resume, processes=processes,
+                           scheduler=scheduler, progress=shown,
+                           log=lambda s: print(s, file=sys.stderr))
+    except KeyboardInterrupt:
+        shown.close()
+        rows = ResultStore.read_rows(out)
+        write_report(StudyResult(study, rows, 0, 0, 0.0, False, out), out)
+        print(f"interrupted: {len(rows)} of {len(study.points())} rows kept in {out}; "
+              f"`workbench sweep {args.study} --out {args.out} --resume` runs the rest",
+              file=sys.stderr)
+        return 130
+    shown.close()
+    report = write_report(result, out)
+    for name in (ResultStore.DB, ResultStore.CSV):
+        print(f"wrote {out / name}", file=sys.stderr)
+    print(f"wrote {report}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(result.to_dict(), allow_nan=False))
+    else:
+        print(f"{len(result.rows)} of {len(study.points())} rows ({result.new_rows} new, "
+              f"{result.runs} engine runs in {result.wall_time_s:.1f} s); statuses: "
+              + ", ".join(f"{k} {v}" for k, v in sorted(result.statuses.items())))
+        print()
+        print(summary_text(study, result.rows))
+    return 0 if result.complete else 3
+
+
+def _cmd_regress(args: argparse.Namespace) -> int:
+    from . import batch
+    from .regress import junit_xml, run_suite, table
+
+    processes, scheduler = _runner_options(args)
+    shown = batch.TerminalProgress(sys.stderr, unit="cases")
+    try:
+        result = run_suite(args.suite, update=args.update, rtol=args.rtol, atol=args.atol,
+                           processes=processes, scheduler=scheduler, progress=shown,
+                           log=lambda s: print(s, file=sys.stderr))
+    finally:
+        shown.close()
+    print(table(result))
+    if args.junit:
+        Path(args.junit).write_text(junit_xml(result), encoding="utf-8")
+        print(f"wrote {args.junit}", file=sys.stderr)
+    return 1 if result.drifted and not result.updated else 0
+
+
+def _add_runner_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--processes", type=int, metavar="N",
+                   help="local worker processes (default: the cores here; 0 runs in this "
+                   "process)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run on this Dask scheduler's workers instead (needs the 'cluster' "
+                   "extra; start them with `dask scheduler` and `dask worker`)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     # Every sub-command is part of the package: a module that fails to import is a broken
     # installation and must say so (main), not vanish from the choices.
@@ -150,6 +228,39 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="fewer repetitions (every group)")
     b.add_argument("--only", action="append", help="run only these groups (repeatable)")
     b.set_defaults(func=_cmd_bench)
+
+    sw = sub.add_parser("sweep", help="run every point of a design study's grid (and its "
+                        "conventional partner); rows as they finish, report.html",
+                        epilog="exit status: 0 every grid point has its row (a point that "
+                        "diverged or failed is a row with its status and reason); 2 bad "
+                        "input, before anything runs; 3 incomplete; 130 interrupted (the "
+                        "finished rows are kept: --resume runs the rest)")
+    sw.add_argument("study", help="study file (TOML: [base], [grid], [study]) or the name of "
+                    "a shipped study (appendage_benefit)")
+    sw.add_argument("--out", required=True, metavar="DIR",
+                    help="folder for results.csv, results.sqlite (table runs) and report.html")
+    sw.add_argument("--resume", action="store_true",
+                    help="run only the grid points without a row in DIR")
+    sw.add_argument("--json", action="store_true", help="print the outcome as JSON")
+    _add_runner_options(sw)
+    sw.set_defaults(func=_cmd_sweep)
+
+    rg = sub.add_parser("regress", help="run a folder of scenarios and compare each with its "
+                        "golden result (<name>.golden.json)",
+                        epilog="exit status: 0 every case held (or --update wrote the "
+                        "goldens); 1 a case drifted (each is named); 2 bad input (a missing "
+                        "or malformed golden file is named)")
+    rg.add_argument("suite", metavar="SUITE_DIR", help="folder of scenario files (.toml, .json, "
+                    "GUI exports) with their goldens and an optional regress.toml")
+    rg.add_argument("--update", action="store_true", help="write the golden results")
+    rg.add_argument("--junit", metavar="FILE", help="also write JUnit XML (one testcase per "
+                    "scenario)")
+    rg.add_argument("--rtol", type=float, metavar="R", help="relative tolerance (default "
+                    "1e-3, or the suite's regress.toml)")
+    rg.add_argument("--atol", type=float, metavar="A", help="absolute tolerance (default "
+                    "1e-6, or the suite's regress.toml)")
+    _add_runner_options(rg)
+    rg.set_defaults(func=_cmd_regress)
 
     add_serve_parser(sub)
     add_plan_parser(sub)
