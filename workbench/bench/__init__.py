@@ -38,6 +38,7 @@ GROUPS: dict[str, str | Callable[..., Figures]] = {
     "gui": "workbench.bench.gui:run",
     "load": "workbench.bench.load:run",
     "fuzz": "workbench.bench.fuzz:run",
+    "batch": "workbench.bench.batch:run",
 }
 """Benchmark groups by name; each takes ``log`` and ``quick`` keywords."""
 
