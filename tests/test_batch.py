@@ -101,6 +101,11 @@ def test_monte_carlo_executor_runs_a_planner_batch_like_the_in_process_one():
         pool.shutdown()
     assert pooled["complete"] and pooled["runs"] == alone["runs"]
     assert pooled["table"] == alone["table"]
+    default = batch.monte_carlo_executor()  # plan's --processes 1: this process, as before
+    try:
+        assert default.kind == "inline"
+    finally:
+        default.shutdown()
 
 
 # -- the job loop --------------------------------------------------------------------------

@@ -275,8 +275,9 @@ def test_sigkill_keeps_every_finished_row_and_resume_runs_only_the_rest(tmp_path
     kept = st.ResultStore.read_rows(out)
     assert 3 <= len(kept) < 12
     for row in kept:  # every stored row whole
-        assert row["status"] == "ok" and row["x.settling_time"] is not None
-        assert row["partner.status"] == "ok" and row["benefit.z.settling_time"] is not None
+        assert row["status"] == "ok" and row["x.peak_max"] is not None
+        assert row["partner.status"] == "ok" and row["partner.x.peak_max"] is not None
+        assert row["benefit.summary.thrust_effort"] is not None
     text_rows = _csv_rows(out / "results.csv")
     assert len(text_rows) in (len(kept), len(kept) - 1)  # a kill may beat the CSV append
     assert all(None not in r.values() for r in text_rows)  # no torn line

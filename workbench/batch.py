@@ -279,9 +279,27 @@ def executor(processes: int | None = None, scheduler: str | None = None, *,
 
 def monte_carlo_executor(processes: int = 1, scheduler: str | None = None) -> BatchExecutor:
     """The executor ``workbench plan --monte-carlo`` hands ``planning.monte_carlo``: the same
-    runner as ``sweep`` and ``regress`` (a local pool of ``processes``, or the Dask cluster
-    at ``scheduler``), shut down when the command exits."""
+    runner as ``sweep`` and ``regress`` — the Dask cluster at ``scheduler``, else a local pool
+    of ``processes`` (``plan``'s ``--processes 1``, its default, keeps the flights in this
+    process as before: no pool to start) — shut down when the command exits.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`executor` (``--processes``, ``--scheduler``).
+    """
+    if scheduler is None and processes == 1:
+        processes = 0
     return executor(processes, scheduler, at_exit=True)
+
+
+def add_scheduler_option(parser: Any) -> None:
+    """``--scheduler tcp://HOST:PORT`` on an argparse (sub)parser: the one help text of the
+    Dask option of ``sweep``, ``regress`` and ``plan``."""
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                        help="run on this Dask scheduler's workers instead of local processes "
+                        "(needs the 'cluster' extra; start them with `dask scheduler` and "
+                        "`dask worker`)")
 
 
 def _dask(address: str) -> BatchExecutor:

@@ -182,9 +182,9 @@ def _add_runner_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, metavar="N",
                    help="local worker processes (default: the cores here; 0 runs in this "
                    "process)")
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                   help="run on this Dask scheduler's workers instead (needs the 'cluster' "
-                   "extra; start them with `dask scheduler` and `dask worker`)")
+    from .batch import add_scheduler_option
+
+    add_scheduler_option(p)
 
 
 def build_parser() -> argparse.ArgumentParser:

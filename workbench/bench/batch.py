@@ -7,12 +7,14 @@ scheduler address exactly as ``--scheduler`` does. Each pool is started and warm
 worker imported the engine) before its clock starts: the figures are the steady rate of a
 sweep, not the start of a pool. Ratios against the 1-process baseline of the same run:
 ``sweep_speedup.2_vs_1`` (README goal ≥ 1.7) and ``sweep_dask_vs_local.2`` (goal ≥ 0.75).
-A figure that could not be measured (no ``distributed``, a cluster that did not start, rows
+Each figure is the median of 3 rounds (1 with ``--quick``) over the three ways in turn. A
+figure that could not be measured (no ``distributed``, a cluster that did not start, rows
 that differ between the ways) is None.
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 from typing import Any, Callable
 
@@ -36,32 +38,6 @@ def bench_study(quick: bool = False) -> Study:
         "study": {"name": "bench"}}, source="bench")
 
 
-def _rate(study: Study, make: Callable[[], Any], log: Callable[[str], None] | None,
-          label: str) -> tuple[float | None, list[dict] | None]:
-    """Runs per second of the study on a warmed pool, and its rows (None: not measured)."""
-    pool = None
-    try:
-        pool = make()
-        pool.warm()
-        start = time.perf_counter()
-        result = run_study(study, pool=pool)
-        wall = time.perf_counter() - start
-    except Exception as exc:  # a figure that could not be measured stays, as None
-        if log:
-            log(f"{label}: not measured: {type(exc).__name__}: {exc}")
-        return None, None
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True)
-    if not result.complete:
-        return None, None
-    rate = result.runs / wall
-    if log:
-        log(f"{label}: {result.runs} runs in {wall:.2f} s = {rate:.2f} runs/s "
-            f"({pool.describe()})")
-    return rate, sorted(result.rows, key=lambda r: r["point"])
-
-
 def _local_cluster() -> Any:
     from distributed import LocalCluster
 
@@ -69,37 +45,74 @@ def _local_cluster() -> Any:
                         dashboard_address=None, processes=True)
 
 
+def _start(label: str, make: Callable[[], Any], log: Callable[[str], None] | None) -> Any:
+    """A warmed pool (every worker has imported the engine), or None when it cannot start."""
+    try:
+        pool = make()
+        pool.warm()
+        return pool
+    except Exception as exc:  # a figure that could not be measured stays, as None
+        if log:
+            log(f"{label}: not measured: {type(exc).__name__}: {exc}")
+        return None
+
+
 def run(*, log: Callable[[str], None] | None = None, quick: bool = False
         ) -> dict[str, float | None]:
     study = bench_study(quick)
-    one, rows1 = _rate(study, lambda: batch.executor(1), log, "local pool, 1 process")
-    two, rows2 = _rate(study, lambda: batch.executor(2), log, "local pool, 2 processes")
-    dask = rows_dask = None
+    repeats = 1 if quick else 3
     cluster = None
     try:
         cluster = _local_cluster()
     except Exception as exc:
         if log:
             log(f"Dask LocalCluster: not measured: {type(exc).__name__}: {exc}")
-    if cluster is not None:
-        try:
-            dask, rows_dask = _rate(study, lambda: batch.executor(
-                scheduler=cluster.scheduler_address), log, "Dask LocalCluster, 2 workers")
-        finally:
+    ways = {"1": ("local pool, 1 process", lambda: batch.executor(1)),
+            "2": ("local pool, 2 processes", lambda: batch.executor(2)),
+            "dask2": ("Dask LocalCluster, 2 workers", lambda: batch.executor(
+                scheduler=cluster.scheduler_address))}
+    if cluster is None:
+        del ways["dask2"]
+    pools = {k: _start(label, make, log) for k, (label, make) in ways.items()}
+    rates: dict[str, list[float]] = {k: [] for k in pools}
+    rows: dict[str, list | None] = {}
+    try:
+        # Rounds over the three ways: the noise of a shared machine spreads over all of them.
+        for _ in range(repeats):
+            for key, pool in pools.items():
+                if pool is None:
+                    continue
+                start = time.perf_counter()
+                result = run_study(study, pool=pool)
+                wall = time.perf_counter() - start
+                if result.complete:
+                    rates[key].append(result.runs / wall)
+                    rows[key] = sorted(result.rows, key=lambda r: r["point"])
+    finally:
+        for pool in pools.values():
+            if pool is not None:
+                pool.shutdown(wait=True)
+        if cluster is not None:
             cluster.close()
-    # The same study must give the same rows every way; a way that does not is not a rate.
-    if rows2 is not None and rows2 != rows1:
-        two = None
-    if rows_dask is not None and rows_dask != rows1:
-        dask = None
-    if log and (rows1 is None or rows2 != rows1 or rows_dask != rows1):
-        log("rows differ between the ways (or were not measured): those rates are null")
-    speedup = two / one if one and two else None
-    versus = dask / two if dask and two else None
-    if log and speedup is not None:
-        log(f"2 processes / 1: {speedup:.2f}× (goal ≥ {SPEEDUP_GOAL})")
-    if log and versus is not None:
-        log(f"Dask / local pool, 2 each: {versus:.2f}× (goal ≥ {DASK_GOAL})")
-    return {"sweep_runs_per_s.1": one, "sweep_runs_per_s.2": two,
-            "sweep_runs_per_s.dask2": dask, "sweep_speedup.2_vs_1": speedup,
-            "sweep_dask_vs_local.2": versus}
+    figures: dict[str, float | None] = {}
+    for key in ("1", "2", "dask2"):
+        values = rates.get(key) or []
+        rate = statistics.median(values) if len(values) == repeats else None
+        # The same study must give the same rows every way; a way that does not has no rate.
+        if rate is not None and key != "1" and rows.get(key) != rows.get("1"):
+            if log:
+                log(f"{key}: its rows differ from the 1-process pool's: not a rate")
+            rate = None
+        figures[f"sweep_runs_per_s.{key}"] = rate
+        if log and rate is not None:
+            log(f"{ways[key][0]}: {rate:.2f} runs/s (median of {repeats} × "
+                f"{len(study.points())} runs: {', '.join(f'{v:.2f}' for v in values)})")
+    one, two, dask = (figures[f"sweep_runs_per_s.{k}"] for k in ("1", "2", "dask2"))
+    figures["sweep_speedup.2_vs_1"] = two / one if one and two else None
+    figures["sweep_dask_vs_local.2"] = dask / two if dask and two else None
+    if log and figures["sweep_speedup.2_vs_1"] is not None:
+        log(f"2 processes / 1: {figures['sweep_speedup.2_vs_1']:.2f}× (goal ≥ {SPEEDUP_GOAL})")
+    if log and figures["sweep_dask_vs_local.2"] is not None:
+        log(f"Dask / local pool, 2 each: {figures['sweep_dask_vs_local.2']:.2f}× "
+            f"(goal ≥ {DASK_GOAL})")
+    return figures
