@@ -152,7 +152,9 @@ def test_progress_has_a_rate_and_an_eta():
 def cluster():
     distributed = pytest.importorskip("distributed")
     c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                 dashboard_address=None, processes=True)
+                                 # Its HTTP routes on a free loopback port (None: 8787, every
+                        # interface, and a warning when another cluster has it).
+                        dashboard_address="127.0.0.1:0", processes=True)
     try:
         yield c
     finally:
@@ -194,3 +196,32 @@ def test_a_monte_carlo_batch_on_a_dask_cluster_matches_the_local_run(cluster):
         pool.shutdown()
     alone = planning.monte_carlo("thesis", **kw)
     assert on_dask["complete"] and on_dask["runs"] == alone["runs"]
+
+
+def test_a_cluster_that_goes_away_stops_the_sweep_and_keeps_its_rows(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    doomed = distributed.LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
+                                      # Its HTTP routes on a free loopback port (None: 8787, every
+                        # interface, and a warning when another cluster has it).
+                        dashboard_address="127.0.0.1:0", processes=True)
+    study = Study.from_dict({**SMALL, "grid": {"initial.theta1": [1.0, 2.0, 3.0, 4.0, 5.0,
+                                                                  6.0, 7.0, 8.0]}})
+    pool = batch.executor(scheduler=doomed.scheduler_address)
+    closing = []
+
+    def on_row(row):
+        if not closing:  # the user's cluster stops after the first row
+            closing.append(threading.Thread(target=doomed.close))
+            closing[0].start()
+
+    try:
+        with pytest.raises(batch.BatchLost, match="scheduler"):
+            run_study(study, out=tmp_path, pool=pool, on_row=on_row)
+    finally:
+        pool.shutdown(wait=False)
+        for t in closing:
+            t.join(30)
+    from workbench.study import ResultStore
+
+    kept = ResultStore.read_rows(tmp_path)
+    assert 1 <= len(kept) < 8 and all(r["status"] == "ok" for r in kept)

@@ -354,6 +354,8 @@ def test_a_design_study_runs_with_progress_and_cancel_and_gives_cells(tmp_path):
     assert ours["params"]["m"] == 0.75 and ours["initial"]["theta1"] == 10.0
     assert partner["model"] == "birotor" and partner["initial"]["theta1"] == 10.0
     Scenario.from_dict(ours), Scenario.from_dict(partner)  # both load as they are
+    d = st.heatmap_data(study, whole.rows, "x.settling_time")
+    assert study.cell(d["points"][1][1]) == (ours, partner)  # a clicked cell, by its key
     with pytest.raises(ConfigError) as err:
         study.cell({"params.m": 0.6, "initial.theta1": 10.0})
     assert err.value.field == "cell.params.m"

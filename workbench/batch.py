@@ -334,6 +334,10 @@ def _dask(address: str) -> BatchExecutor:
 
 
 # -- running a batch -------------------------------------------------------------------------
+class BatchLost(RuntimeError):
+    """The executor dropped jobs it had accepted (its cluster is gone): the batch stops."""
+
+
 @dataclass
 class Outcome:
     """One finished job: its key, and the value ``fn`` returned or the error that ended it."""
@@ -364,6 +368,12 @@ def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[tuple[Hashable, Any]],
         generator ends without waiting for the running ones.
     window : int, optional
         Jobs in flight at most (default: twice the pool's workers, at least 4).
+
+    Raises
+    ------
+    BatchLost
+        When the executor cancels a job it was not asked to cancel (a Dask scheduler that
+        went away): outcomes yielded before stay valid.
 
     Notes
     -----
@@ -412,8 +422,11 @@ def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[tuple[Hashable, Any]],
                 except CancelledError:
                     if cancel is not None and cancel.is_set():
                         return
-                    yield Outcome(key, error="cancelled by the executor")
-                    continue
+                    # Not ours: the executor itself went away (a Dask scheduler that stopped
+                    # or lost this client). The job did not fail; the batch cannot go on.
+                    raise BatchLost(f"the executor cancelled job {key!r} (is the Dask "
+                                    "scheduler still running?); the finished jobs are "
+                                    "kept") from None
                 except Exception as exc:  # raised in fn, or Dask's KilledWorker
                     yield Outcome(key, error=f"{type(exc).__name__}: {exc}")
                     continue

@@ -135,14 +135,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         result = run_study(study, out=out, resume=args.resume, processes=processes,
                            scheduler=scheduler, progress=shown,
                            log=lambda s: print(s, file=sys.stderr))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, batch.BatchLost) as exc:
         shown.close()
         rows = ResultStore.read_rows(out)
         write_report(StudyResult(study, rows, 0, 0, 0.0, False, out), out)
-        print(f"interrupted: {len(rows)} of {len(study.points())} rows kept in {out}; "
+        what = ("interrupted" if isinstance(exc, KeyboardInterrupt)
+                else f"error: --scheduler: {exc}")
+        print(f"{what}: {len(rows)} of {len(study.points())} rows kept in {out}; "
               f"`workbench sweep {args.study} --out {args.out} --resume` runs the rest",
               file=sys.stderr)
-        return 130
+        return 130 if isinstance(exc, KeyboardInterrupt) else 1
     shown.close()
     report = write_report(result, out)
     for name in (ResultStore.DB, ResultStore.CSV):

@@ -248,9 +248,11 @@ class Study:
             self._cells[key] = (ours, pkey)
         return pkey
 
-    def cell(self, values: Mapping[str, Any] | Point) -> tuple[dict[str, Any], dict | None]:
+    def cell(self, values: Mapping[str, Any] | Point | str
+             ) -> tuple[dict[str, Any], dict | None]:
         """(our scenario, the partner's or None) of one cell, named for display: what a
-        click on a heatmap cell loads into the vehicle view."""
+        click on a heatmap cell loads into the vehicle view. ``values``: {grid key: value},
+        the values in grid order, or a row key (``heatmap_data(...)["points"][i][j]``)."""
         point = self._as_point(values)
         label = ", ".join(f"{k} = {_label(v)}" for k, v in zip(self.grid, point))
         ours = self.scenario(point)
@@ -274,7 +276,14 @@ class Study:
         return out
 
     # -- checks ----------------------------------------------------------------------
-    def _as_point(self, values: Mapping[str, Any] | Point) -> Point:
+    def _as_point(self, values: Mapping[str, Any] | Point | str) -> Point:
+        if isinstance(values, str):  # a row key (``point``), as heatmap_data's ``points``
+            try:
+                values = json.loads(values)
+            except ValueError:
+                raise ConfigError("cell", f"{values!r} is not a row key") from None
+            if not isinstance(values, list):
+                raise ConfigError("cell", f"{values!r} is not a row key")
         if isinstance(values, Mapping):
             reject_unknown(values, self.keys, "cell.", "grid key")
             missing = [k for k in self.grid if k not in values]
@@ -284,13 +293,16 @@ class Study:
             point = tuple(values[k] for k in self.grid)
         else:
             point = tuple(values)
-        for key, value in zip(self.grid, point):
-            if not any(_same(value, v) for v in self.grid[key]):
-                raise ConfigError(f"cell.{key}", f"{value!r} is not a grid value; values: "
-                                  f"{', '.join(_label(v) for v in self.grid[key])}")
         if len(point) != len(self.grid):
             raise ConfigError("cell", f"needs {len(self.grid)} values, got {len(point)}")
-        return point
+        canonical = []
+        for key, value in zip(self.grid, point):
+            match = [v for v in self.grid[key] if _same(value, v)]
+            if not match:
+                raise ConfigError(f"cell.{key}", f"{value!r} is not a grid value; values: "
+                                  f"{', '.join(_label(v) for v in self.grid[key])}")
+            canonical.append(match[0])  # the grid's own value: 10 and 10.0 name one row
+        return tuple(canonical)
 
     def _cell(self, point: Point) -> dict[str, Any]:
         data = copy.deepcopy(self.base)

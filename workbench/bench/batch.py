@@ -42,7 +42,9 @@ def _local_cluster() -> Any:
     from distributed import LocalCluster
 
     return LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                        dashboard_address=None, processes=True)
+                        # Its HTTP routes on a free loopback port (None: 8787, every
+                        # interface, and a warning when another cluster has it).
+                        dashboard_address="127.0.0.1:0", processes=True)
 
 
 def _start(label: str, make: Callable[[], Any], log: Callable[[str], None] | None) -> Any:
