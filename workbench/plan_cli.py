@@ -11,6 +11,8 @@ import json
 import sys
 from pathlib import Path
 
+from . import batch
+
 
 def add_plan_parser(sub) -> None:
     p = sub.add_parser("plan", help="MPC-Graph planning and A-MPC flight on an obstacle map",
@@ -36,6 +38,7 @@ def add_plan_parser(sub) -> None:
                    "quadrotor_appendage (default) | quadrotor")
     p.add_argument("--preset", default="thesis", help="thesis | consistent")
     p.add_argument("--processes", type=int, default=1, help="Monte Carlo worker processes")
+    batch.add_scheduler_option(p)
     p.add_argument("--time-limit", type=float, default=60.0, dest="time_limit",
                    help="flight time limit in s (default 60)")
     p.set_defaults(func=_cmd_plan)
@@ -71,6 +74,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         summary = planning.monte_carlo(
             omap, runs=args.monte_carlo, initial_angles_deg=angles, seed=args.seed,
             model=model, preset=args.preset, processes=args.processes,
+            executor=batch.monte_carlo_executor(args.processes, args.scheduler),
             time_limit=args.time_limit,
             progress=None if args.json else _progress)
         if not args.json:

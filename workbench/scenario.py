@@ -460,6 +460,12 @@ def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
     params = {k: v for k, v in src.get("params", {}).items() if k in _model_keys(model_name)}
     if params:
         out["params"] = params
+    rates = src.get("mpc", {}).get("input_rate_weights")
+    if isinstance(rates, list) and len(rates) == len(models.SPECS[old_model].input_names):
+        by_name = dict(zip(models.SPECS[old_model].input_names, rates))  # by input name
+        table = THESIS_MPC[model_name]["input_rate_weights"]
+        out["mpc"] = {**out["mpc"], "input_rate_weights": [
+            by_name.get(n, d) for n, d in zip(spec.input_names, table)]}
     return out
 
 

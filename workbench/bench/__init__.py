@@ -38,6 +38,7 @@ GROUPS: dict[str, str | Callable[..., Figures]] = {
     "gui": "workbench.bench.gui:run",
     "load": "workbench.bench.load:run",
     "fuzz": "workbench.bench.fuzz:run",
+    "batch": "workbench.bench.batch:run",
 }
 """Benchmark groups by name; each takes ``log`` and ``quick`` keywords."""
 
@@ -66,6 +67,8 @@ GOALS: dict[str, float] = {
 
 GOALS_AT_LEAST: dict[str, float] = {
     "nmpc_speedup_vs_ipopt.birotor_appendage": 10.0,
+    "sweep_speedup.2_vs_1": 1.7,  # the batch runner: 2 processes against 1, same study
+    "sweep_dask_vs_local.2": 0.75,  # a LocalCluster of 2 workers against the local pool
     **{f"planner3d_flight_rtf.{name}": 5.0 for name in ("wall_window", "warehouse",
                                                          "pillar_forest")},
 }
