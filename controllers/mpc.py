@@ -73,6 +73,7 @@ OSQP_SETTINGS: dict[str, Any] = {
     "verbose": False,
     "solver_type": "direct",
     "check_termination": 5,
+    "adaptive_rho_interval": 25,
     "scaling": 0,
 }
 """OSQP settings (override any with ``solver_settings``).
@@ -82,17 +83,19 @@ OSQP_SETTINGS: dict[str, Any] = {
   appendage A-MPC's thrusts varied 50 % more from 30° (8.1 against 5.4 N in 10 s);
 * ``scaling`` 0: :class:`controllers.qp.HorizonQP` equilibrates once itself;
 * ``check_termination`` 5: a warm-started solve typically needs 5–15 iterations;
-* ``max_iter`` 4000 (0.1–0.25 s here) is the deterministic bound on a step;
-  ``time_limit``, added as 10·Ts, only guards against a stalled machine (results would
-  depend on timing where it binds, so it should not).
+* ``adaptive_rho_interval`` 25 (a multiple of ``check_termination``): OSQP's default, 0,
+  adapts ρ after a fraction of the *time* the setup took, so the iterates — and a closed
+  loop — depended on how busy the machine was;
+* ``max_iter`` 4000 (0.1–0.25 s here) is the deterministic bound on a step. No
+  ``time_limit``: where one binds, results depend on the machine's load (a planner Monte
+  Carlo in a thread pool once flew other trajectories than the same runs in sequence).
 """
 
 COLD_START_SETTINGS: dict[str, Any] = {"eps_abs": 1e-4, "eps_rel": 1e-4, "max_iter": 10000}
-"""Used for a solve without a previous plan (the first step, after an LQR fallback), with
-``time_limit`` 20·Ts: there is no warm start to lean on and the first move from a disturbed
-start matters most. At 1e-3 OSQP leaves weakly weighted directions far from the optimum
-(thrust 0.4 N instead of 18.7 N on the quadrotor with appendage from θ = 30°); 1e-5 costs
-about the same iterations as 1e-4 there (≈4000)."""
+"""Used for a solve without a previous plan (the first step, after an LQR fallback): there
+is no warm start to lean on and the first move from a disturbed start matters most. The
+soft bounds are solved hard first (:meth:`MPC._solve_hard_first`), which takes 40–200
+iterations where the soft problem from zero duals took up to 680."""
 
 _PI = math.pi
 _INF = math.inf
@@ -409,14 +412,13 @@ class MPC:
 
     def _set_solver_settings(self, solver_settings: Mapping[str, Any] | None) -> None:
         """OSQP settings for warm-started and cold solves (the cold ones never looser)."""
-        settings = dict(OSQP_SETTINGS, time_limit=10.0 * self.sample_time)
+        settings = dict(OSQP_SETTINGS)
         settings.update(solver_settings or {})
         self.solver_settings = settings
-        cold = dict(COLD_START_SETTINGS, time_limit=20.0 * self.sample_time)
+        cold = dict(COLD_START_SETTINGS)
         for key in ("eps_abs", "eps_rel"):
             cold[key] = min(cold[key], settings[key])
         cold["max_iter"] = max(cold["max_iter"], settings["max_iter"])
-        cold["time_limit"] = max(cold["time_limit"], settings["time_limit"])
         self._cold_settings = cold
         self._warm_settings = {key: settings[key] for key in cold}
 
