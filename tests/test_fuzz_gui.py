@@ -24,7 +24,8 @@ import models
 from models import ConfigError
 from workbench import Scenario, results
 from workbench.gui import settings as gs
-from workbench.gui.settings import Settings
+import planner
+from workbench.gui.settings import PLANNER_VEHICLES, Settings, planner_map
 
 viser = pytest.importorskip("viser")
 
@@ -201,6 +202,8 @@ def _exported(session) -> dict:
 
 JUNK = st.one_of(BROWSER, st.just({"bogus": 1}), st.just([]), st.just("thesis"),
                  st.just("/etc/passwd"), st.just("../static/maps/thesis.json"))
+POINTS = st.lists(st.one_of(st.floats(-2.0, 20.0), BROWSER), min_size=0, max_size=4)
+"""A start or goal of any length: inside, outside or on an obstacle of either map."""
 
 
 @st.composite
@@ -224,20 +227,25 @@ def import_files(draw):
                                     "controller", "dur"]))
         scn[key] = draw(JUNK)
         return "bare.json", json.dumps(scn, allow_nan=True)
+    planner = draw(st.sampled_from([  # a planar and a 3-D map's options
+        {"map": "thesis", "seed": 0, "start": None, "goal": None, "runs": 2,
+         "angles_deg": [0.0, 30.0]},
+        {"map": "wall_window", "model": "quadrotor", "seed": 0, "start": [2.0, 2.0, 2.0],
+         "goal": [14.0, 7.0, 2.0], "runs": 2, "angles_deg": [0.0]}]))
     data = {"format": results.EXPORT_FORMAT, "scenario": {"model": "birotor", "duration": 1.0},
-            "view": {"compare": False, "signals": None, "speed": 1.0},
-            "planner": {"map": "thesis", "seed": 0, "start": None, "goal": None, "runs": 2,
-                        "angles_deg": [0.0, 30.0]}}
+            "view": {"compare": False, "signals": None, "speed": 1.0}, "planner": planner}
     path = draw(st.sampled_from([
         ("format",), ("scenario",), ("view",), ("planner",), ("view", "compare"),
         ("view", "signals"), ("view", "speed"), ("view", "colour"), ("planner", "map"),
-        ("planner", "seed"), ("planner", "start"), ("planner", "runs"),
-        ("planner", "angles_deg"), ("planner", "mapp"), ("scenario", "duration"),
-        ("scenario", "weights"), ("scenario", "limits"), ("result",), ("extra",)]))
+        ("planner", "seed"), ("planner", "start"), ("planner", "goal"), ("planner", "model"),
+        ("planner", "runs"), ("planner", "angles_deg"), ("planner", "mapp"),
+        ("scenario", "duration"), ("scenario", "weights"), ("scenario", "limits"),
+        ("result",), ("extra",)]))
     target = data
     for key in path[:-1]:
         target = target[key]
-    target[path[-1]] = draw(JUNK)
+    target[path[-1]] = draw(st.one_of(JUNK, POINTS) if path[-1] in ("start", "goal")
+                            else JUNK)
     return "export.json", json.dumps(data, allow_nan=True)
 
 
@@ -252,7 +260,9 @@ def test_import_refuses_with_a_message_or_loads(fuzz, session, case):
         if ok:
             s = session.settings
             Scenario.from_dict(s.scenario_copy())
-            assert s.planner["map"] in ("thesis", "narrow_passage", "cluttered")
+            assert s.planner["map"] in planner.list_maps(None)
+            omap = planner_map(s.planner)  # its start and goal are free points of its map
+            assert s.planner["model"] in (None, *PLANNER_VEHICLES[omap.dim])
             assert gs.SPEED.low <= s.speed <= gs.SPEED.high
         else:
             assert session.message.startswith("import: "), session.message
@@ -305,7 +315,6 @@ def test_oversize_and_binary_uploads_are_refused(fuzz, session):
 
 
 def test_map_choice_is_a_shipped_name_never_a_path(fuzz, server, tmp_path):
-    import planner
     from planner.maps import load_shipped_map
 
     evil = tmp_path / "evil.json"
@@ -323,7 +332,7 @@ def test_map_choice_is_a_shipped_name_never_a_path(fuzz, server, tmp_path):
                 assert s.settings.to_dict() == before
                 with pytest.raises(ConfigError):
                     load_shipped_map(ref)
-            for name in planner.list_maps():  # every shipped map is a valid choice
+            for name in planner.list_maps(None):  # every shipped map is a valid choice
                 s.panels._planner_change(map=name, start=None, goal=None, plan=False)
                 assert s.settings.planner["map"] == name
             # A file (or the browser's stored settings) naming a path is refused as a whole.

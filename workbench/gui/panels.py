@@ -210,35 +210,55 @@ class Panels:
     def _build_planner(self, gui: Any, p: dict[str, Any]) -> None:
         import planner
 
-        try:
-            maps = list(planner.list_maps())
+        try:  # planar maps first (the thesis'), then the quadrotors' 3-D maps
+            planar, spatial = list(planner.list_maps(2)), list(planner.list_maps(3))
         except ConfigError as exc:  # no maps installed: the planner says so when used
             self.set_status(f"{exc.field}: {exc.message}", level="error")
-            maps = ["thesis"]
+            planar, spatial = ["thesis"], []
+        maps = planar + spatial
         with gui.add_folder("Planner", order=90, expand_by_default=False):
-            self.map = gui.add_dropdown("map", maps, initial_value=p["map"] if p["map"] in maps
-                                        else maps[0])
+            self.map = gui.add_dropdown(
+                "map", maps, initial_value=p["map"] if p["map"] in maps else maps[0],
+                hint=f"planar (x–z, the bi-rotor): {', '.join(planar)}; 3-D (z up, the "
+                     f"quadrotors): {', '.join(spatial) or 'none'}")
+            self.map_note = gui.add_markdown("")
+            self.planner_vehicle = gui.add_dropdown(
+                "vehicle", [TITLES[m] for m in st.PLANNER_VEHICLES[2]],
+                hint="who flies the plan: planar maps the appendage bi-rotor; 3-D maps the "
+                     "appendage quadrotor or the conventional one")
             self.seed = gui.add_number("graph seed", int(p["seed"]), min=int(st.SEED.low),
                                        max=int(st.SEED.high), step=1)
             self.regenerate = gui.add_button("Regenerate graph")
-            self.start = gui.add_vector2("start (x, z)", tuple(p["start"] or (0.0, 0.0)),
-                                         step=0.1)
-            self.goal = gui.add_vector2("goal (x, z)", tuple(p["goal"] or (0.0, 0.0)), step=0.1)
+            self.start = gui.add_vector2("start (x, z)", (0.0, 0.0), step=0.1)
+            self.goal = gui.add_vector2("goal (x, z)", (0.0, 0.0), step=0.1)
+            hint = "m, the map's frame: x forward, y left, z up"
+            self.start_3d = gui.add_vector3("start (x, y, z)", (0.0, 0.0, 0.0), step=0.1,
+                                            hint=hint, visible=False)
+            self.goal_3d = gui.add_vector3("goal (x, y, z)", (0.0, 0.0, 0.0), step=0.1,
+                                           hint=hint, visible=False)
             self.fly = gui.add_button("Run plan (A-MPC flight)")
             self.mc_runs = gui.add_number("Monte Carlo runs per angle", int(p["runs"]),
                                           min=int(st.RUNS.low), max=int(st.RUNS.high), step=1)
-            self.mc_angles = gui.add_text("initial θ1 (deg, comma-separated)",
-                                          _angles_text(p["angles_deg"]))
+            self.mc_angles = gui.add_text(_angles_label(2), _angles_text(p["angles_deg"]))
             self.montecarlo = gui.add_button("Run Monte Carlo batch")
             self.cancel = gui.add_button("Cancel planner job", color="red")
         self._wire_planner()
 
+    def points(self, dimension: int) -> tuple[Any, Any]:
+        """The (start, goal) controls of maps of ``dimension``."""
+        return (self.start, self.goal) if dimension == 2 else (self.start_3d, self.goal_3d)
+
     def _wire_planner(self) -> None:
         change = self._planner_change
         self._on(self.map, lambda e: change(map=e.target.value, start=None, goal=None))
+        # An unknown title passes through as itself: the settings refuse it by name.
+        self._on(self.planner_vehicle, lambda e: change(
+            model=MODEL_BY_TITLE.get(e.target.value, e.target.value)))
         self._on(self.seed, lambda e: change(seed=e.target.value))
-        self._on(self.start, lambda e: change(start=list(e.target.value)))
-        self._on(self.goal, lambda e: change(goal=list(e.target.value)))
+        for dimension in (2, 3):
+            start, goal = self.points(dimension)
+            self._on(start, lambda e: change(start=list(e.target.value)))
+            self._on(goal, lambda e: change(goal=list(e.target.value)))
         self._on(self.mc_runs, lambda e: change(runs=e.target.value, plan=False))
         self._on(self.mc_angles, lambda e: change(angles_deg=e.target.value, plan=False))
         self.regenerate.on_click(lambda e: self.cmd.planner_request("graph"))
@@ -393,9 +413,14 @@ class Panels:
 
     def _planner_change(self, *, plan: bool = True, **values: Any) -> None:
         """Planner options from their controls (:meth:`Settings.set_planner`); a new map,
-        seed, start or goal re-plans (``plan``)."""
-        if self.cmd.change(lambda s: s.set_planner(**values), rerun=False) and plan:
-            self.cmd.planner_request("graph")
+        vehicle, seed, start or goal re-plans (``plan``). A new map also cancels the old
+        one's flight or batch and re-draws the planner controls (planar ↔ 3-D)."""
+        new_map = "map" in values
+        if self.cmd.change(lambda s: s.set_planner(**values), rerun=False, resync=new_map):
+            if new_map:
+                self.cmd.cancel_planner()
+            if plan:
+                self.cmd.planner_request("graph")
 
     # -- settings → controls ----------------------------------------------------------
     def sync(self, settings: st.Settings) -> None:
@@ -452,11 +477,32 @@ class Panels:
             _set(h, name in chosen)
 
     def _sync_planner(self, p: dict[str, Any]) -> None:
-        for name, handle in (("start", self.start), ("goal", self.goal)):
+        try:
+            omap = st.shipped_map(p["map"])
+        except ConfigError:  # cannot be in the settings; the planner says so when used
+            return
+        dim = omap.dim
+        for d in (2, 3):
+            for handle in self.points(d):
+                if handle.visible != (d == dim):
+                    handle.visible = d == dim
+        for name, handle, default in zip(("start", "goal"), self.points(dim),
+                                         (omap.start, omap.goal)):
             point = p.get(name) or self._map_points.get(name)
-            if point is not None:
-                _set(handle, tuple(float(v) for v in point))
+            if point is None or len(point) != dim:  # the last plan was of another map
+                point = default
+            _set(handle, tuple(float(v) for v in point))
+        options = tuple(TITLES[m] for m in st.PLANNER_VEHICLES[dim])
+        if tuple(self.planner_vehicle.options) != options:
+            self.planner_vehicle.options = options
+        _set(self.planner_vehicle, TITLES[st.planner_model(p, dim)])
+        self.planner_vehicle.disabled = len(options) == 1
         _set(self.map, p["map"])
+        note = _map_note(omap, st.planner_model(p, dim))
+        if self.map_note.content != note:
+            self.map_note.content = note
+        if self.mc_angles.label != _angles_label(dim):
+            self.mc_angles.label = _angles_label(dim)
         _set(self.seed, int(p["seed"]))
         _set(self.mc_runs, int(p["runs"]))
         _set(self.mc_angles, _angles_text(p["angles_deg"]))
@@ -476,12 +522,14 @@ class Panels:
             self.extras.content = text
 
     def show_planner_points(self, start: Sequence[float], goal: Sequence[float]) -> None:
-        """Show the start and goal the plan used (the map's unless moved)."""
-        self._map_points = {"start": (float(start[0]), float(start[1])),
-                            "goal": (float(goal[0]), float(goal[1]))}
+        """Show the start and goal the plan used (the map's unless moved): [x, z] on a
+        planar map, [x, y, z] on a 3-D one (m)."""
+        self._map_points = {"start": tuple(float(v) for v in start),
+                            "goal": tuple(float(v) for v in goal)}
+        handles = self.points(len(start))
         with self._quietly():
-            _set(self.start, self._map_points["start"])
-            _set(self.goal, self._map_points["goal"])
+            for handle, name in zip(handles, ("start", "goal")):
+                _set(handle, self._map_points[name])
 
     def sync_playback(self, view: PlaybackView, *, throttle: bool = False) -> None:
         """Time slider range/position and the play button's label."""
@@ -558,3 +606,17 @@ def _clip(value: float, rng: st.FieldRange) -> float:
 
 def _angles_text(angles: Sequence[float]) -> str:
     return ", ".join(f"{a:g}" for a in angles)
+
+
+def _angles_label(dimension: int) -> str:
+    """The Monte Carlo angle box's label: the field its messages name."""
+    return f"{st.ANGLE_LABEL[dimension]} (deg, comma-separated)"
+
+
+def _map_note(omap: Any, model: str) -> str:
+    """One line under the map choice: its kind, frame, size and the vehicle that flies it."""
+    span = " × ".join(f"{omap.bounds[2 * i + 1] - omap.bounds[2 * i]:g}"
+                      for i in range(omap.dim))
+    frame = "x–z plane" if omap.dim == 2 else "z up, x forward, y left"
+    return (f"*{st.DIMENSION_LABEL[omap.dim]} map, {span} m ({frame}), "
+            f"{len(omap.obstacles)} obstacles; flown by {TITLES[model]}*")

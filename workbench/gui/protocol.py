@@ -49,15 +49,22 @@ class ResultsView:
 
 @dataclass
 class PlannerState:
-    """The planner side of a session: map, cover, plan, last flight and batch."""
+    """The planner side of a session: map, cover, plan, last flight and batch.
+
+    A planar map (x–z) or a 3-D one (z up, thesis-notes §14.6), told apart by ``omap.dim``;
+    everything here is in the map's frame. ``flight`` and ``montecarlo`` are of this map
+    (another map's are dropped when it is shown).
+    """
 
     omap: Any = None
     cover: Any = None
     plan: Any = None
     flight: dict | None = None
+    """``workbench.planning.FlightResult.to_dict()``: ``model`` flew it."""
     montecarlo: dict | None = None
+    """``workbench.planning.monte_carlo``'s summary: ``angle_key`` names its angle."""
     key: tuple = ()
-    """(map, seed) the cover was built for (a new seed rebuilds it)."""
+    """(map, seed, start) the cover was built for (a new one rebuilds it)."""
 
 
 @dataclass
@@ -136,7 +143,8 @@ class View(Protocol):
         """The planner's graph, path, flight and batch as text."""
 
     def show_planner_points(self, start: Sequence[float], goal: Sequence[float]) -> None:
-        """The start and goal the plan used (x, z in m)."""
+        """The start and goal the plan used, m in the map's frame: (x, z) on a planar map,
+        (x, y, z) with z up on a 3-D one (the length tells)."""
 
     def sync_playback(self, view: PlaybackView, *, throttle: bool = False) -> None:
         """The time slider and the Play/Pause label."""

@@ -17,6 +17,7 @@ import models
 
 from ..engine import EXCEEDED
 from ..experiments import fmt
+from ..planning import GOAL_REGION
 from ..plots import response_figure
 
 PLOT_POINTS = 400
@@ -181,26 +182,36 @@ def run_weights_markdown(results: Sequence[Any], labels: Sequence[str], run: int
     return "  \n".join(lines)
 
 
+_ANGLE_HEADER = {"theta1_deg": "θ1(0) deg", "theta_deg": "θ(0) deg"}
+
+
 def planner_markdown(ps: Any) -> str:
     """The graph, the path, the last flight and the Monte Carlo table of a
-    :class:`~.protocol.PlannerState`."""
+    :class:`~.protocol.PlannerState` (planar or 3-D)."""
     lines = []
     if ps.plan is not None:
-        lines += [f"**graph**: {len(ps.cover.bounds)} nodes, coverage "
+        kind = "3-D" if ps.omap is not None and ps.omap.dim == 3 else "planar"
+        lines += [f"**graph** ({kind}): {len(ps.cover.bounds)} nodes, coverage "
                   f"{ps.cover.coverage:.0%}; **path**: {ps.plan.status} — {ps.plan.message}"]
     if ps.flight is not None:
         f = ps.flight
         v = f.get("violations", {})
-        lines += ["", f"**flight**: {f['status']} {f.get('reason') or ''}  ",
+        lines += ["", f"**flight** ({f.get('model', '')}): {f['status']} "
+                      f"{f.get('reason') or ''}  ",
                   f"time to goal: {fmt(f.get('time_to_goal_s'))} s, violations: "
                   f"{v.get('count', 0) if isinstance(v, dict) else v}, "
                   f"replans: {f.get('replans', 0)}"]
     if ps.montecarlo is not None:
-        lines += ["", "**Monte Carlo**", "",
-                  "| θ1(0) deg | runs | success | collision | timeout | violating |",
-                  "|---:|---:|---:|---:|---:|---:|"]
-        for r in ps.montecarlo.get("table", []):
-            lines.append(f"| {r.get('theta1_deg', 0):g} | {r['runs']} | "
+        mc = ps.montecarlo
+        key = mc.get("angle_key", "theta1_deg")
+        lines += ["", f"**Monte Carlo** ({mc.get('model', '')})", "",
+                  f"| {_ANGLE_HEADER.get(key, key)} | runs | success | collision | timeout "
+                  f"| violating | within {GOAL_REGION:g} m |",
+                  "|---:|---:|---:|---:|---:|---:|---:|"]
+        for r in mc.get("table", []):
+            region = r.get("goal_region_rate")
+            lines.append(f"| {r.get(key, 0):g} | {r['runs']} | "
                          f"{r['success_rate']:.0%} | {r['collision_rate']:.0%} | "
-                         f"{r['timeout_rate']:.0%} | {r['violation_rate']:.0%} |")
+                         f"{r['timeout_rate']:.0%} | {r['violation_rate']:.0%} | "
+                         f"{'—' if region is None else f'{region:.0%}'} |")
     return "\n".join(lines) or "*regenerate the graph to plan*"

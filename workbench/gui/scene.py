@@ -2,7 +2,11 @@
 along a run, and the planner's obstacle map.
 
 Display frame: z up, metres. Planar vehicles fly in the x–z plane (y = const); the
-quadrotors' earth frame has z down, so it is shown rotated by π about x (x, −y, −z).
+quadrotors' earth frame has z down, so it is shown rotated by π about x (x, −y, −z). That
+rotation is the planner's own map ↔ model tie (:data:`workbench.planning.QUADROTOR_AXES`,
+thesis-notes §14.6), taken from there: the display frame *is* the 3-D maps' frame (z up,
+x forward, y left), so a 3-D map, its cover, path and Monte Carlo traces are drawn in their
+own coordinates and a quadrotor flight's model states land on its map-frame ``positions``.
 Only transforms change during playback; meshes are sent once per scene.
 """
 
@@ -18,6 +22,8 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 import models
+
+from ..planning import QUADROTOR_AXES
 
 # -- colours (RGBA) --------------------------------------------------------------------------
 BODY = (52, 101, 164, 255)
@@ -35,7 +41,9 @@ PARTNER_OFFSET_Y = 1.2
 THRUST_SCALE = 0.25
 """Length (m) of a thrust bar at the hover thrust of that rotor."""
 
-_FLIP = Rotation.from_euler("x", math.pi)  # NED earth/body → z-up display
+_FLIP = Rotation.from_matrix(np.diag(QUADROTOR_AXES.signs))
+"""NED earth/body → z-up display: the planner's (x, y, z)_map = (x, −y, −z)_model, a rotation
+by π about x (positions go through QUADROTOR_AXES itself, attitudes through this)."""
 
 
 # -- meshes ----------------------------------------------------------------------------------
@@ -214,7 +222,7 @@ def track_from_states(model: models.Model, t: np.ndarray, x: np.ndarray,
             # θ2 is the absolute rod angle; the rod hangs down at θ2 = π/2.
             joint_q = _about_minus_y(col["theta2"] - math.pi / 2)
     else:
-        pos = np.column_stack([col["x"], -col["y"], -col["z"]])
+        pos = QUADROTOR_AXES.to_map(x, QUADROTOR_AXES.indices(model.state_names)[0])
         ned = Rotation.from_euler("ZYX", np.column_stack([col["psi"], col["theta"], col["phi"]]))
         q_body = (_FLIP * ned * _FLIP).as_quat(scalar_first=True)
         if "phi_a" in col:
@@ -248,8 +256,10 @@ def track_from_result(result: Any) -> Track:
 
 
 def track_from_trajectory(trajectory: Mapping[str, Sequence[float]],
-                          model_name: str | None = None) -> Track | None:
-    """Poses along a planner flight's ``trajectory`` (``t`` plus each state by name)."""
+                          model_name: str | None = None,
+                          inputs: Mapping[str, Sequence[float]] | None = None) -> Track | None:
+    """Poses along a planner flight's ``trajectory`` (``t`` plus each state by name, SI, the
+    model's frame) and, given its ``inputs`` (each input by name), the thrust bars."""
     if model_name is None:
         model_name = next((n for n in ("birotor_appendage", "birotor", "quadrotor_appendage",
                                        "quadrotor")
@@ -258,7 +268,11 @@ def track_from_trajectory(trajectory: Mapping[str, Sequence[float]],
         return None
     model = models.get(model_name)
     x = np.column_stack([np.asarray(trajectory[n], float) for n in model.state_names])
-    return track_from_states(model, np.asarray(trajectory["t"], float), np.nan_to_num(x))
+    u = None
+    if inputs and all(len(inputs.get(n, ())) == len(x) for n in model.input_names):
+        u = np.column_stack([np.asarray(inputs[n], float) for n in model.input_names])
+    return track_from_states(model, np.asarray(trajectory["t"], float), np.nan_to_num(x),
+                             None if u is None else np.nan_to_num(u))
 
 
 # -- scene nodes of one vehicle ------------------------------------------------------------------
@@ -323,21 +337,78 @@ def path_segments(points: np.ndarray) -> np.ndarray:
 
 # -- the planner's map -----------------------------------------------------------------------
 NODE_RGBA = (70, 140, 230, 60)
+NODE_RGBA_3D = (70, 140, 230, 22)
+"""3-D nodes overlap several deep along any line of sight: each much fainter."""
 OBSTACLE_RGBA = (90, 90, 90, 255)
+OBSTACLE_RGBA_3D = (110, 110, 110, 150)
+"""3-D obstacles are see-through (walls would hide the path and the vehicle behind them);
+their edges are drawn dark."""
+EDGE_RGB = (45, 45, 45)
 MAP_DEPTH = 1.0
 """Thickness (y) of the drawn obstacles and nodes; the map itself is the x–z plane."""
+LAYERS = {"start": -0.6, "montecarlo": -0.65, "path": -0.7, "centroids": -0.75,
+          "flown": -0.8, "vehicle": -0.9}
+"""y (m) at which each element of a planar map is drawn, in front of the nodes (|y| <
+0.3) and obstacles (|y| < 0.5), seen from −y: the order they cover each other in."""
+MARKER_RADIUS = {2: 0.35, 3: 0.25}
+"""Start/goal sphere radius (m): 3-D maps are rooms a few metres high."""
+LINE_PX = {"path": 4.0, "flown": 3.0, "montecarlo": 1.5, "edges": 1.5, "bounds": 2.0}
+"""Line widths (screen pixels) in a 3-D map, seen from anywhere between 2 and 30 m: world
+widths thin enough not to hide a 3 m high room are below a pixel from across it. (A planar
+map is seen from one distance and keeps world widths.)"""
+STATUS_RGB = {"reached": (31, 119, 180), "collision": (214, 39, 40)}
+OTHER_RGB = (120, 120, 120)
 
 
 @functools.lru_cache(maxsize=None)
-def node_box() -> trimesh.Trimesh:
+def node_box(dimension: int = 2) -> trimesh.Trimesh:
     """The unit box every cover node is drawn with (translucent, batched)."""
-    return translucent(unit_box(), NODE_RGBA)
+    return translucent(unit_box(), NODE_RGBA if dimension == 2 else NODE_RGBA_3D)
+
+
+def display_points(points: Any, dimension: int, layer: str = "path") -> np.ndarray:
+    """Map-frame points ``(p, dim)`` in the display frame ``(p, 3)``.
+
+    A planar map is the x–z plane, drawn at ``y = LAYERS[layer]``; a 3-D map's frame is
+    the display frame (z up), so its points are drawn as they are.
+    """
+    q = np.asarray(points, float).reshape(-1, dimension)
+    if dimension == 3:
+        return q
+    return np.column_stack([q[:, 0], np.full(len(q), LAYERS[layer]), q[:, 1]])
+
+
+def box_corners(b: Sequence[float]) -> np.ndarray:
+    """The 8 corners (8, 3) of a box ``[xmin, xmax, ymin, ymax, zmin, zmax]``."""
+    x, y, z = b[0:2], b[2:4], b[4:6]
+    return np.array([(x[i], y[j], z[k]) for i in (0, 1) for j in (0, 1) for k in (0, 1)],
+                    float)
+
+
+_BOX_EDGES = [(a, b) for a in range(8) for b in range(a + 1, 8)
+              if bin(a ^ b).count("1") == 1]  # corners that differ along one axis
+
+
+def box_edges(boxes: Any) -> np.ndarray:
+    """The 12 edges of each box ``(k, 6)`` as line segments ``(12k, 2, 3)``."""
+    b = np.asarray(boxes, float).reshape(-1, 6)
+    if not len(b):
+        return np.zeros((0, 2, 3))
+    return np.concatenate([box_corners(r)[np.array(_BOX_EDGES)] for r in b])
 
 
 def obstacle_mesh(obstacle_map: Any) -> trimesh.Trimesh | None:
-    """All obstacles of a map as one mesh, extruded MAP_DEPTH in y."""
+    """All obstacles of a map as one mesh: a planar map's extruded MAP_DEPTH in y, a 3-D
+    map's boxes as they are (translucent)."""
     from planner import ConvexPolygon
 
+    if obstacle_map.dim == 3:
+        b = obstacle_map.boxes
+        if not len(b):
+            return None
+        parts = [trimesh.creation.box(extents=r[1::2] - r[0::2]).apply_translation(
+                 (r[0::2] + r[1::2]) / 2) for r in b]
+        return translucent(trimesh.util.concatenate(parts), OBSTACLE_RGBA_3D)
     parts = []
     for ob in obstacle_map.obstacles:
         if isinstance(ob, ConvexPolygon):
@@ -357,14 +428,62 @@ def obstacle_mesh(obstacle_map: Any) -> trimesh.Trimesh | None:
 
 def node_instances(bounds: np.ndarray, *, depth: float = MAP_DEPTH * 0.6
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-instance (wxyzs, positions, scales) that turn the unit box into each node
-    rectangle ``[xmin, xmax, zmin, zmax]``."""
-    b = np.asarray(bounds, float).reshape(-1, 4)
+    """Per-instance (wxyzs, positions, scales), each ``(n, 4)``, ``(n, 3)``, ``(n, 3)``, that
+    turn the unit box into each node: a rectangle ``[xmin, xmax, zmin, zmax]`` (``depth``
+    thick in y) or a box ``[xmin, xmax, ymin, ymax, zmin, zmax]`` (m, map frame)."""
+    b = np.asarray(bounds, float)
+    b = b.reshape(-1, 6 if b.ndim == 2 and b.shape[1] == 6 else 4)
     n = len(b)
-    positions = np.column_stack([(b[:, 0] + b[:, 1]) / 2, np.zeros(n), (b[:, 2] + b[:, 3]) / 2])
-    scales = np.column_stack([b[:, 1] - b[:, 0], np.full(n, depth), b[:, 3] - b[:, 2]])
+    lo, hi = b[:, 0::2], b[:, 1::2]
+    if b.shape[1] == 6:
+        positions, scales = (lo + hi) / 2, hi - lo
+    else:
+        positions = np.column_stack([(lo[:, 0] + hi[:, 0]) / 2, np.zeros(n),
+                                     (lo[:, 1] + hi[:, 1]) / 2])
+        scales = np.column_stack([hi[:, 0] - lo[:, 0], np.full(n, depth), hi[:, 1] - lo[:, 1]])
     wxyzs = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     return wxyzs, positions, scales
+
+
+def workspace_edges(bounds: Sequence[float]) -> np.ndarray:
+    """The workspace outline as line segments (display frame): a planar map's rectangle in
+    the x–z plane, a 3-D map's 12 box edges."""
+    if len(bounds) == 6:
+        return box_edges([bounds])
+    xmin, xmax, zmin, zmax = bounds
+    corners = np.array([(xmin, 0, zmin), (xmax, 0, zmin), (xmax, 0, zmax),
+                        (xmin, 0, zmax), (xmin, 0, zmin)], float)
+    return path_segments(corners)
+
+
+def map_camera(bounds: Sequence[float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(position, look_at) that shows a 3-D map whole: from the −y side (y is left, so x
+    runs left to right), behind its start end and above it."""
+    b = np.asarray(bounds, float)
+    lo, hi = b[0::2], b[1::2]
+    centre, size = (lo + hi) / 2, hi - lo
+    reach = float(max(size[0], size[1]))
+    position = centre + np.array([-0.1 * size[0], -0.5 * size[1] - 0.7 * reach,
+                                  0.5 * size[2] + 0.5 * reach])
+    return tuple(map(float, position)), tuple(map(float, centre))
+
+
+def trace_segments(runs: Sequence[Mapping[str, Any]], axes: Sequence[str]
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Every Monte Carlo run's path (its map-frame ``axes`` lists) as line segments
+    ``(s, 2, 3)`` (display frame) and their colours ``(s, 2, 3)`` by the run's status."""
+    segs, colors = [], []
+    for r in runs:
+        cols = [np.asarray(r.get(a, []), float) for a in axes]
+        if min(len(c) for c in cols) < 2 or len({len(c) for c in cols}) != 1:
+            continue
+        seg = path_segments(display_points(np.column_stack(cols), len(axes), "montecarlo"))
+        segs.append(seg)
+        rgb = STATUS_RGB.get(r.get("status"), OTHER_RGB)
+        colors.append(np.broadcast_to(np.asarray(rgb, np.uint8), seg.shape))
+    if not segs:
+        return np.zeros((0, 2, 3)), np.zeros((0, 2, 3), np.uint8)
+    return np.concatenate(segs), np.concatenate(colors)
 
 
 # -- one browser's scene ---------------------------------------------------------------------
@@ -378,7 +497,11 @@ CAMERAS = {
 
 class SceneView:
     """Everything one session draws: the vehicles of the latest run(s) with their traces,
-    and the planner's map, graph, path and flights. Two roots, one visible at a time."""
+    and the planner's map, graph, path and flights. Two roots, one visible at a time.
+
+    The planner's root holds a planar map (its x–z plane at y = 0) or a 3-D map (in its own
+    frame, the display frame); see :func:`display_points`.
+    """
 
     def __init__(self, scene: Any, *, prefix: str) -> None:
         self.scene = scene
@@ -392,6 +515,11 @@ class SceneView:
         self._layout: tuple = ()
         self._flight: tuple[VehicleNodes, Track] | None = None
         self._map_key: Any = None
+        self.dimension = 2
+        """Of the map shown (2 or 3)."""
+        self.map_bounds: tuple[float, ...] = ()
+        self.nodes: Any = None
+        """The cover's node mesh (a batched-mesh handle), or None."""
 
     # -- vehicles --------------------------------------------------------------------
     def set_runs(self, runs: Sequence[tuple[Track, str, bool]]) -> None:
@@ -436,9 +564,15 @@ class SceneView:
         self._vroot.visible = mode == "vehicle"
         self._proot.visible = mode == "planner"
 
-    @staticmethod
-    def aim_camera(camera: Any, mode: str) -> None:
-        position, look_at = CAMERAS[mode]
+    def camera(self, mode: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(position, look_at) of ``mode``: fixed for the vehicles and planar maps, around
+        the map for a 3-D one (:func:`map_camera`)."""
+        if mode == "planner" and self.dimension == 3 and self.map_bounds:
+            return map_camera(self.map_bounds)
+        return CAMERAS[mode]
+
+    def aim_camera(self, camera: Any, mode: str) -> None:
+        position, look_at = self.camera(mode)
         try:
             camera.position = position
             camera.look_at = look_at
@@ -446,85 +580,114 @@ class SceneView:
             pass
 
     # -- planner ---------------------------------------------------------------------
-    def set_map(self, omap: Any) -> None:
+    def set_map(self, omap: Any) -> bool:
+        """Draw a map (planar or 3-D): obstacles, workspace outline, start and goal.
+        True if it is another map than the one shown (its flights are then removed)."""
         root = self.planner_root
         key = (omap.bounds, omap.obstacles)
-        if key != self._map_key:
+        changed = key != self._map_key
+        if changed:
+            self.dimension, self.map_bounds = omap.dim, tuple(omap.bounds)
             mesh = obstacle_mesh(omap)
             if mesh is not None:
                 self.scene.add_mesh_trimesh(f"{root}/obstacles", mesh, cast_shadow=False,
                                             receive_shadow=False)
             else:
                 self.scene.remove_by_name(f"{root}/obstacles")
-            xmin, xmax, zmin, zmax = omap.bounds
-            corners = np.array([(xmin, 0, zmin), (xmax, 0, zmin), (xmax, 0, zmax),
-                                (xmin, 0, zmax), (xmin, 0, zmin)], float)
-            self.scene.add_line_segments(f"{root}/bounds", path_segments(corners),
-                                         (40, 40, 40), thickness=0.06)
+            if omap.dim == 3 and len(omap.boxes):
+                self._lines("obstacle_edges", box_edges(omap.boxes), EDGE_RGB, "edges")
+            else:
+                self.scene.remove_by_name(f"{root}/obstacle_edges")
+            self._lines("bounds", workspace_edges(omap.bounds), (40, 40, 40), "bounds",
+                        world=0.06)
+            self.clear_flights()
             self._map_key = key
+        radius = MARKER_RADIUS[omap.dim]
         for name, q, color in (("start", omap.start, (30, 170, 60)),
                                ("goal", omap.goal, (220, 50, 50))):
-            self.scene.add_icosphere(f"{root}/{name}", radius=0.35, color=color,
-                                     position=(q[0], -0.6, q[1]))
-            self.scene.add_label(f"{root}/{name}/label", name, position=(0.0, 0.0, 0.6))
+            self.scene.add_icosphere(f"{root}/{name}", radius=radius, color=color,
+                                     position=tuple(display_points(q, omap.dim, "start")[0]))
+            self.scene.add_label(f"{root}/{name}/label", name,
+                                 position=(0.0, 0.0, 1.7 * radius))
+        return changed
 
     def set_cover(self, bounds: np.ndarray) -> None:
-        """All nodes as instances of one translucent unit box."""
+        """All nodes (``(n, 4)`` or ``(n, 6)`` bounds, map frame) as instances of one
+        translucent unit box."""
         wxyzs, positions, scales = node_instances(bounds)
         if len(positions):
-            self.scene.add_batched_meshes_trimesh(
-                f"{self.planner_root}/nodes", node_box(), wxyzs, positions,
+            self.nodes = self.scene.add_batched_meshes_trimesh(
+                f"{self.planner_root}/nodes", node_box(self.dimension), wxyzs, positions,
                 batched_scales=scales, lod="off", cast_shadow=False, receive_shadow=False)
         else:
             self.scene.remove_by_name(f"{self.planner_root}/nodes")
+            self.nodes = None
 
     def set_plan(self, plan: Any) -> None:
+        """The Dijkstra path: a line from start through the overlap references to the goal,
+        and the references as points."""
         root = self.planner_root
         for name in ("path", "centroids"):
             self.scene.remove_by_name(f"{root}/{name}")
         if not plan.found:
             return
-        line = np.asarray(plan.polyline, float)
-        pts = np.column_stack([line[:, 0], np.full(len(line), -0.7), line[:, 1]])
-        self.scene.add_line_segments(f"{root}/path", path_segments(pts), (250, 160, 20),
-                                     thickness=0.12)
-        refs = np.asarray(plan.references, float).reshape(-1, 2)
+        dim = self.dimension
+        self._lines("path", path_segments(display_points(plan.polyline, dim, "path")),
+                    (250, 160, 20), "path", world=0.12)
+        refs = np.asarray(plan.references, float).reshape(-1, dim)
         if len(refs):
             self.scene.add_point_cloud(
-                f"{root}/centroids",
-                np.column_stack([refs[:, 0], np.full(len(refs), -0.75), refs[:, 1]]),
-                (250, 120, 0), point_size=0.45, point_shape="circle")
+                f"{root}/centroids", display_points(refs, dim, "centroids"), (250, 120, 0),
+                point_size=0.45 if dim == 2 else 0.2, point_shape="circle")
 
     def set_flight(self, track: Track | None, flight: Mapping[str, Any]) -> None:
-        """The executed trajectory, and a vehicle to play it back."""
+        """The executed trajectory (its map-frame ``positions``), and a vehicle to play it
+        back (a planar one in front of the map, a quadrotor in the map's own frame)."""
         root = self.planner_root
-        traj = flight.get("trajectory", {})
-        if "x" in traj and "z" in traj:
-            x = np.asarray(traj["x"], float)
-            z = np.asarray(traj["z"], float)
-            step = max(1, len(x) // 600)
-            pts = np.column_stack([x[::step], np.full(len(x[::step]), -0.8), z[::step]])
-            self.scene.add_line_segments(f"{root}/flown", path_segments(pts), (31, 119, 180),
-                                         thickness=0.08)
+        dim = self.dimension
+        axes = ("x", "z") if dim == 2 else ("x", "y", "z")
+        pos = flight.get("positions") or flight.get("trajectory", {})
+        if all(a in pos for a in axes):
+            q = np.column_stack([np.asarray(pos[a], float) for a in axes])
+            step = max(1, len(q) // 600)
+            self._lines("flown", path_segments(display_points(q[::step], dim, "flown")),
+                        (31, 119, 180), "flown", world=0.08)
         if self._flight is not None:
             self._flight[0].remove(self.scene)
             self._flight = None
         if track is not None:
-            nodes = VehicleNodes(self.scene, f"{root}/vehicle", track.model_name,
-                                 offset=(0.0, -0.9, 0.0))
+            offset = (0.0, LAYERS["vehicle"], 0.0) if dim == 2 else (0.0, 0.0, 0.0)
+            # labelled: at the scale of a room the vehicle is a few pixels across
+            nodes = VehicleNodes(self.scene, f"{root}/vehicle", track.model_name, offset=offset,
+                                 label=track.model_name if dim == 3 else "")
             self._flight = (nodes, track)
             nodes.show(track, 0)
 
     def set_montecarlo(self, runs: Sequence[Mapping[str, Any]]) -> None:
-        segs = []
-        for r in runs:
-            x, z = np.asarray(r.get("x", []), float), np.asarray(r.get("z", []), float)
-            if len(x) > 1:
-                pts = np.column_stack([x, np.full(len(x), -0.65), z])
-                segs.append(path_segments(pts))
+        """Every run's path, blue when it reached the goal, red on a collision, else grey."""
+        axes = ("x", "z") if self.dimension == 2 else ("x", "y", "z")
+        segs, colors = trace_segments(runs, axes)
         name = f"{self.planner_root}/montecarlo"
-        if segs:
-            self.scene.add_line_segments(name, np.concatenate(segs), (120, 120, 120),
-                                         thickness=0.03)
+        if len(segs):
+            self._lines("montecarlo", segs, colors, "montecarlo", world=0.03)
         else:
             self.scene.remove_by_name(name)
+
+    def _lines(self, name: str, segments: np.ndarray, colors: Any, kind: str, *,
+               world: float = 0.02) -> None:
+        """Line segments under the planner's root: ``world`` m wide on a planar map,
+        :data:`LINE_PX` pixels on a 3-D one."""
+        if self.dimension == 3:
+            self.scene.add_line_segments(f"{self.planner_root}/{name}", segments, colors,
+                                         thickness=LINE_PX[kind], thickness_units="screen")
+        else:
+            self.scene.add_line_segments(f"{self.planner_root}/{name}", segments, colors,
+                                         thickness=world)
+
+    def clear_flights(self) -> None:
+        """Remove the flight, its vehicle and the Monte Carlo traces (another map)."""
+        for name in ("flown", "montecarlo"):
+            self.scene.remove_by_name(f"{self.planner_root}/{name}")
+        if self._flight is not None:
+            self._flight[0].remove(self.scene)
+            self._flight = None

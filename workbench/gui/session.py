@@ -37,7 +37,7 @@ from .panels import Panels
 from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsView,
                        View)
 from .scene import SceneView, track_from_result, track_from_trajectory
-from .settings import Settings, partner_model, shipped_map, transfer
+from .settings import Settings, partner_model, planner_map, planner_model, transfer
 from .worker import Worker
 
 SETTINGS_KEY = "workbench.settings"
@@ -464,6 +464,7 @@ class Session:
         """Adopt settings (and results): controls follow; re-run unless the result is
         of exactly these settings."""
         with self.lock:
+            replan = settings.planner != self.settings.planner
             self.settings = settings
             self.panels.rebuild(self.settings)
             self._remember()
@@ -476,6 +477,9 @@ class Session:
                 self.show_frame()
         if not current:
             self.request_run()
+        if replan:  # another map, vehicle, start or goal: its graph, not the last one's
+            self.cancel_planner()
+            self.planner_request("graph", show=False)
 
     def download(self, filename: str, content: str) -> None:
         if self.client is not None:
@@ -496,39 +500,42 @@ class Session:
         for kind in ("fly", "montecarlo"):
             self.worker.cancel(kind)
 
-    def _map(self, p: Mapping[str, Any]) -> Any:
-        omap = shipped_map(p["map"])
-        if p.get("start") is not None or p.get("goal") is not None:
-            omap = omap.with_points(start=p.get("start"), goal=p.get("goal"))
-        return omap
-
     def _plan_job(self, p: Mapping[str, Any], cancel: threading.Event) -> tuple:
+        """Algorithm 1 from the chosen start (the cover the flight will fly; cached while
+        map, seed and start stay) and Dijkstra to the chosen goal."""
         import planner
 
-        omap = self._map(p)
-        key = (p["map"], p["seed"])
+        omap = planner_map(p)
+        key = (p["map"], int(p["seed"]), tuple(omap.start))
         cover = self.planner.cover
         if cover is None or self.planner.key != key:
             from .. import planning
 
-            cover, _ = planning.plan(shipped_map(p["map"]), seed=int(p["seed"]))
+            cover, _ = planning.plan(omap, seed=int(p["seed"]))
         return omap, cover, planner.plan_path(cover, start=omap.start, goal=omap.goal), key
 
-    def _fly_job(self, p: Mapping[str, Any], cancel: threading.Event) -> dict:
+    def _fly_job(self, p: Mapping[str, Any], cancel: threading.Event) -> tuple:
+        """A-MPC flight of the map's vehicle (:func:`~.settings.planner_model`), with the
+        graph it flew (shown first when no graph, or another map's, is on screen)."""
         from .. import planning
 
+        omap = planner_map(p)
         progress = self.panels.progress_reporter(always=True)
-        result = planning.fly(self._map(p), seed=int(p["seed"]), cancel=cancel,
-                              progress=progress)
-        return result.to_dict()
+        result = planning.fly(omap, seed=int(p["seed"]), model=planner_model(p, omap.dim),
+                              cancel=cancel, progress=progress)
+        graph = (omap, result.cover, result.flight.plan,
+                 (p["map"], int(p["seed"]), tuple(omap.start)))
+        return graph, result.to_dict()
 
     def _mc_job(self, p: Mapping[str, Any], cancel: threading.Event) -> dict:
         from .. import planning
 
+        omap = planner_map(p)
         report = self.panels.progress_reporter(always=True)
-        return planning.monte_carlo(self._map(p), runs=int(p["runs"]),
+        return planning.monte_carlo(omap, runs=int(p["runs"]),
                                     initial_angles_deg=list(p["angles_deg"]),
-                                    seed=int(p["seed"]), cancel=cancel,
+                                    model=planner_model(p, omap.dim), seed=int(p["seed"]),
+                                    cancel=cancel,
                                     progress=lambda done, total: report(done / max(total, 1)))
 
     def _deliver_planner(self, kind: str, value: Any, show: bool) -> None:
@@ -541,11 +548,22 @@ class Session:
             if show and self.view_mode != "planner":
                 self.set_view("planner")
 
+    def _chosen_map(self) -> str:
+        return self.settings.planner["map"]
+
     def _deliver_graph(self, value: tuple, show: bool) -> None:
         omap, cover, plan, key = value
+        if key[0] != self._chosen_map():
+            return  # a graph of a map the user has left meanwhile
         st = self.planner
+        if self.view.set_map(omap):  # another map: the last one's flight and batch go
+            st.flight = st.montecarlo = None
+            if self.view_mode == "planner":
+                self.playback.time = 0.0
+                self._sync_playback()
+                if self.client is not None:
+                    self.view.aim_camera(self.client.camera, "planner")
         st.omap, st.cover, st.plan, st.key = omap, cover, plan, key
-        self.view.set_map(omap)
         self.view.set_cover(cover.bounds)
         self.view.set_plan(plan)
         self.panels.show_planner_points(omap.start, omap.goal)
@@ -554,25 +572,40 @@ class Session:
         elif show:
             self.show_message(f"graph: {len(cover.bounds)} nodes; path: {plan.message}")
 
-    def _deliver_flight(self, value: dict, show: bool) -> None:
-        self.planner.flight = value
-        track = track_from_trajectory(value["trajectory"], value.get("model"))
-        self.view.set_flight(track, value)
-        v = value.get("violations", {})
+    def _deliver_flight(self, value: tuple, show: bool) -> None:
+        graph, flight = value
+        if graph[3][0] != self._chosen_map():
+            self.show_message(f"the flight on {graph[3][0]} finished after the map was "
+                              f"changed to {self._chosen_map()}: not shown", level="warning")
+            return
+        if self.planner.key != graph[3]:  # the graph it flew is not the one on screen
+            self._deliver_graph(graph, False)
+        self.planner.flight = flight
+        track = track_from_trajectory(flight["trajectory"], flight.get("model"),
+                                      flight.get("inputs"))
+        self.view.set_flight(track, flight)
+        v = flight.get("violations", {})
         count = v.get("count", 0) if isinstance(v, Mapping) else len(v)
-        level = "info" if value["status"] in ("reached", "ok") else "error"
-        self.show_message(f"flight: {value['status']}"
-                          + (f" ({value['reason']})" if value.get("reason") else "")
+        level = "info" if flight["status"] in ("reached", "ok") else "error"
+        self.show_message(f"flight ({flight.get('model')}): {flight['status']}"
+                          + (f" ({flight['reason']})" if flight.get("reason") else "")
                           + f", {count} node-bound violations", level=level)
         if self.view_mode == "planner":
             self.playback.time = 0.0
+            self.playback.playing = True
             self._sync_playback()
 
     def _deliver_montecarlo(self, value: dict, show: bool) -> None:
+        name = value.get("map", {}).get("name")
+        if name != self._chosen_map():
+            self.show_message(f"the Monte Carlo batch on {name} finished after the map was "
+                              f"changed to {self._chosen_map()}: not shown", level="warning")
+            return
         self.planner.montecarlo = value
         self.view.set_montecarlo(value.get("runs", []))
         done = "" if value.get("complete", True) else " (incomplete: cancelled)"
-        self.show_message(f"Monte Carlo: {len(value.get('runs', []))} flights{done}")
+        self.show_message(f"Monte Carlo ({value.get('model')}): "
+                          f"{len(value.get('runs', []))} flights{done}")
 
     # -- life cycle --------------------------------------------------------------------
     def wait_idle(self, timeout: float = 30.0) -> bool:
