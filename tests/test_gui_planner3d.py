@@ -343,3 +343,43 @@ def test_the_display_frame_is_the_3d_maps_frame():
     # a 3-D map's camera sees the whole room from outside it, looking at its centre
     position, look_at = gs.map_camera(planning.load_map(MAP).bounds)
     assert look_at == pytest.approx((8.0, 4.0, 2.5)) and position[1] < 0 and position[2] > 5
+
+
+def test_planner_jobs_run_in_the_engine_pool_when_the_server_has_one(server):
+    """``workbench serve`` gives sessions an EnginePool: a flight and a Monte Carlo batch go
+    to its worker processes (off the server's GIL) and come back as the in-process ones."""
+    from workbench.gui import jobs
+    from workbench.runner import EnginePool
+
+    with EnginePool(1) as pool:
+        s, _ = _session(server)
+        s.engine_pool = pool  # (the app hands its pool to every session it makes)
+        try:
+            s.panels.map.value = MAP
+            assert s.wait_idle(30)
+            remote = pool.remote_runs
+            s.planner_request("fly")
+            assert s.wait_idle(60)
+            assert pool.remote_runs == remote + 1 and pool.fallbacks == 0
+            here = jobs.fly(dict(s.settings.planner))[1]
+            assert s.planner.flight["status"] == "reached"
+            np.testing.assert_array_equal(s.planner.flight["positions"]["z"],
+                                          here["positions"]["z"])
+            assert s.view.duration("planner") == pytest.approx(here["trajectory"]["t"][-1])
+
+            s.panels.mc_angles.value = "0"
+            s.panels.mc_runs.value = 50
+            assert s.wait_idle(30)
+            s.planner_request("montecarlo")  # cancel crosses the process boundary
+            _wait_running(s, "montecarlo")
+            s.cancel_planner()
+            assert s.wait_idle(60) and s.message == "Monte Carlo cancelled"
+            assert s.planner.montecarlo is None
+
+            # an error in the worker is raised here with its field
+            p = {**s.settings.planner, "model": "birotor_appendage"}
+            with pytest.raises(ConfigError) as err:
+                pool.call(jobs.fly, p)
+            assert err.value.field == "model" and "flies planar maps" in err.value.message
+        finally:
+            s.close()

@@ -6,7 +6,9 @@ worker processes so the server's other cores do the engine work while its own pr
 keeps the websockets, plots and playback.
 
 ``EnginePool.run`` blocks the calling thread (a session's owner thread) until the result
-is back, with the signature of :func:`workbench.engine.run`:
+is back, with the signature of :func:`workbench.engine.run`; ``EnginePool.call`` does the
+same for any module-level ``fn(*args, cancel=…, progress=…)`` with picklable arguments and
+value (the GUI's planner flights and Monte Carlo batches, ``workbench/gui/jobs.py``):
 
 cancel / progress across the process boundary
     One slot per job in flight in two shared arrays (a cancel flag and a progress float),
@@ -127,6 +129,18 @@ def _work(slot: int, scn: "Scenario") -> tuple[str, Any]:
     except Exception as exc:
         return "error", _pack_error(exc)
     return "ok", _pack_result(result)
+
+
+def _call(slot: int, fn: Callable[..., Any], args: tuple) -> tuple[str, Any]:
+    """``fn(*args, cancel=…, progress=…)`` in a worker (:meth:`EnginePool.call`):
+    ``("ok", value)`` or ``("error", exception info)``."""
+    def progress(fraction: float) -> None:
+        _progress[slot] = float(fraction)
+
+    try:
+        return "ok", fn(*args, cancel=_SlotCancel(slot), progress=progress)
+    except Exception as exc:
+        return "error", _pack_error(exc)
 
 
 def _pack_result(result: "Result") -> dict[str, Any]:
@@ -320,31 +334,55 @@ class EnginePool:
 
         scn = scenario if isinstance(scenario, Scenario) else Scenario.from_dict(
             dict(scenario))
+        return self._dispatch(_work, (scn,), lambda: self._fallback(scn, cancel, progress),
+                              cancel, progress, unpack=_unpack_result)
+
+    def call(self, fn: Callable[..., Any], *args: Any,
+             cancel: threading.Event | None = None,
+             progress: Callable[[float], None] | None = None) -> Any:
+        """``fn(*args, cancel=…, progress=…)`` in a worker process, the way :meth:`run`
+        runs the engine (the GUI's planner flights and Monte Carlo batches): ``fn`` a
+        module-level function, ``args`` and its value picklable; ``cancel`` reaches it as
+        an object with ``is_set()``, its ``progress(fraction)`` calls reach ``progress``.
+        Blocks until it is done; its exception is re-raised here."""
+        def local() -> Any:
+            with self._lock:
+                self.fallbacks += 1
+            return fn(*args, cancel=cancel, progress=progress)
+        return self._dispatch(_call, (fn, args), local, cancel, progress)
+
+    def _dispatch(self, work: Callable[..., tuple[str, Any]], args: tuple,
+                  fallback: Callable[[], Any], cancel: threading.Event | None,
+                  progress: Callable[[float], None] | None, *,
+                  unpack: Callable[[Any], Any] = lambda value: value) -> Any:
+        """``unpack`` of ``work(slot, *args)``'s value in a worker, or ``fallback()`` here
+        when the pool cannot take it (closed, broken, out of slots, the value did not
+        cross)."""
         pool = self._pool()
         slot = self._take_slot() if pool is not None else None
         if pool is None or slot is None:
-            return self._fallback(scn, cancel, progress)
+            return fallback()
         try:
             try:
-                future = pool.submit(_work, slot, scn)
+                future = pool.submit(work, slot, *args)
             except (BrokenProcessPool, RuntimeError):  # broken, or shut down meanwhile
                 self._discard(pool)
-                return self._fallback(scn, cancel, progress)
+                return fallback()
             try:
                 kind, payload = self._wait(future, slot, cancel, progress)
             except (BrokenProcessPool, CancelledError):  # a worker died, or close()
                 self._discard(pool)
-                return self._fallback(scn, cancel, progress)
+                return fallback()
             except Exception:  # the result did not cross (pickling): run it here
                 traceback.print_exc()
-                return self._fallback(scn, cancel, progress)
+                return fallback()
         finally:
             self._give_slot(slot)
         with self._lock:
             self.remote_runs += 1
         if kind == "error":
             raise _unpack_error(payload)
-        return _unpack_result(payload)
+        return unpack(payload)
 
     def _wait(self, future: Future, slot: int, cancel: threading.Event | None,
               progress: Callable[[float], None] | None) -> tuple[str, Any]:

@@ -32,12 +32,13 @@ from typing import Any, Callable, Mapping, Sequence
 from models import ConfigError
 
 from .. import engine, results
+from . import jobs
 from ..scenario import Scenario
 from .panels import Panels
 from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsView,
                        View)
 from .scene import SceneView, track_from_result, track_from_trajectory
-from .settings import Settings, partner_model, planner_map, planner_model, transfer
+from .settings import Settings, partner_model, planner_map, transfer
 from .worker import Worker
 
 SETTINGS_KEY = "workbench.settings"
@@ -502,11 +503,12 @@ class Session:
 
     def _plan_job(self, p: Mapping[str, Any], cancel: threading.Event) -> tuple:
         """Algorithm 1 from the chosen start (the cover the flight will fly; cached while
-        map, seed and start stay) and Dijkstra to the chosen goal."""
+        map, seed and start stay) and Dijkstra to the chosen goal: milliseconds, so in
+        the owner thread."""
         import planner
 
         omap = planner_map(p)
-        key = (p["map"], int(p["seed"]), tuple(omap.start))
+        key = jobs.graph_key(p, omap)
         cover = self.planner.cover
         if cover is None or self.planner.key != key:
             from .. import planning
@@ -515,28 +517,21 @@ class Session:
         return omap, cover, planner.plan_path(cover, start=omap.start, goal=omap.goal), key
 
     def _fly_job(self, p: Mapping[str, Any], cancel: threading.Event) -> tuple:
-        """A-MPC flight of the map's vehicle (:func:`~.settings.planner_model`), with the
-        graph it flew (shown first when no graph, or another map's, is on screen)."""
-        from .. import planning
-
-        omap = planner_map(p)
-        progress = self.panels.progress_reporter(always=True)
-        result = planning.fly(omap, seed=int(p["seed"]), model=planner_model(p, omap.dim),
-                              cancel=cancel, progress=progress)
-        graph = (omap, result.cover, result.flight.plan,
-                 (p["map"], int(p["seed"]), tuple(omap.start)))
-        return graph, result.to_dict()
+        """:func:`.jobs.fly`, with the graph it flew (shown first when no graph, or
+        another map's, is on screen)."""
+        return self._offload(jobs.fly, p, cancel)
 
     def _mc_job(self, p: Mapping[str, Any], cancel: threading.Event) -> dict:
-        from .. import planning
+        return self._offload(jobs.monte_carlo, p, cancel)
 
-        omap = planner_map(p)
-        report = self.panels.progress_reporter(always=True)
-        return planning.monte_carlo(omap, runs=int(p["runs"]),
-                                    initial_angles_deg=list(p["angles_deg"]),
-                                    model=planner_model(p, omap.dim), seed=int(p["seed"]),
-                                    cancel=cancel,
-                                    progress=lambda done, total: report(done / max(total, 1)))
+    def _offload(self, job: Callable[..., Any], p: Mapping[str, Any],
+                 cancel: threading.Event) -> Any:
+        """A planner job in the engine's worker processes (``engine_pool``), else here in
+        the owner thread; either way, it blocks the owner thread until it is done."""
+        progress = self.panels.progress_reporter(always=True)
+        if self.engine_pool is None:
+            return job(p, cancel=cancel, progress=progress)
+        return self.engine_pool.call(job, dict(p), cancel=cancel, progress=progress)
 
     def _deliver_planner(self, kind: str, value: Any, show: bool) -> None:
         deliver = {"graph": self._deliver_graph, "fly": self._deliver_flight,
