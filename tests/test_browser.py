@@ -135,3 +135,52 @@ def test_slider_change_in_the_browser_brings_a_new_result():
         app.stop()
         server.stop()
     assert shot.exists() and shot.stat().st_size > 10_000
+
+
+def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
+    """Planner folder → map dropdown → wall_window: the session plans on the 3-D map, the
+    [x, y, z] start/goal boxes appear, Run plan flies the quadrotor, and the page draws the
+    batched node mesh, screen-width lines and the vehicle without a script error."""
+    sync_playwright = _require_browser()
+
+    from workbench.server import start
+
+    server, app = start(host="127.0.0.1", port=0)
+    url = f"http://127.0.0.1:{server.get_port()}/"
+    OUT.mkdir(exist_ok=True)
+    shot = OUT / f"browser-3d-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
+    errors: list[str] = []
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            try:
+                page = browser.new_page(viewport={"width": 1100, "height": 720})
+                page.set_default_timeout(TIMEOUT_MS)
+                page.on("pageerror", lambda exc: errors.append(str(exc)))
+                page.goto(url)
+                _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
+                (session,) = app.live_sessions()
+                _wait_until(lambda: session.runs_done and session.planner.plan is not None,
+                            60, "the first run and graph")
+                # the folder's title (not the scene button or the results tab)
+                page.locator("xpath=//div[contains(@class,'mantine-Paper-root')]"
+                             "[normalize-space(text())='Planner']").first.click()
+                page.locator("xpath=//label[normalize-space(text())='map']"
+                             "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                             "//input").first.click()
+                page.get_by_role("option", name="wall_window").click()
+                _wait_until(lambda: session.planner.omap.dim == 3, 30, "the 3-D map's graph")
+                page.locator("xpath=//label[normalize-space(text())='start (x, y, z)']"
+                             ).wait_for(state="visible")
+                page.get_by_role("button", name="Run plan (A-MPC flight)").click()
+                _wait_until(lambda: session.planner.flight is not None, 60, "the flight")
+                assert session.planner.flight["model"] == "quadrotor_appendage"
+                page.wait_for_timeout(2000)  # a few frames of playback
+                page.screenshot(path=str(shot))
+            finally:
+                browser.close()
+    finally:
+        app.stop()
+        server.stop()
+    assert not errors, errors
+    assert shot.exists() and shot.stat().st_size > 10_000
