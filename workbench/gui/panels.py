@@ -68,7 +68,6 @@ class Panels:
         self.reference: dict[str, Any] = {}
         self.signal_boxes: dict[str, Any] = {}
         self._last_slider_sync = 0.0
-        self._map_points: dict[str, tuple[float, float]] = {}
         self._progress_lock = threading.Lock()
 
         self._build_status(gui)
@@ -488,10 +487,7 @@ class Panels:
                     handle.visible = d == dim
         for name, handle, default in zip(("start", "goal"), self.points(dim),
                                          (omap.start, omap.goal)):
-            point = p.get(name) or self._map_points.get(name)
-            if point is None or len(point) != dim:  # the last plan was of another map
-                point = default
-            _set(handle, tuple(float(v) for v in point))
+            _set(handle, tuple(float(v) for v in p.get(name) or default))  # None: the map's
         options = tuple(TITLES[m] for m in st.PLANNER_VEHICLES[dim])
         if tuple(self.planner_vehicle.options) != options:
             self.planner_vehicle.options = options
@@ -524,12 +520,9 @@ class Panels:
     def show_planner_points(self, start: Sequence[float], goal: Sequence[float]) -> None:
         """Show the start and goal the plan used (the map's unless moved): [x, z] on a
         planar map, [x, y, z] on a 3-D one (m)."""
-        self._map_points = {"start": tuple(float(v) for v in start),
-                            "goal": tuple(float(v) for v in goal)}
-        handles = self.points(len(start))
         with self._quietly():
-            for handle, name in zip(handles, ("start", "goal")):
-                _set(handle, self._map_points[name])
+            for handle, point in zip(self.points(len(start)), (start, goal)):
+                _set(handle, tuple(float(v) for v in point))
 
     def sync_playback(self, view: PlaybackView, *, throttle: bool = False) -> None:
         """Time slider range/position and the play button's label."""

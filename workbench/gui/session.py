@@ -32,8 +32,8 @@ from typing import Any, Callable, Mapping, Sequence
 from models import ConfigError
 
 from .. import engine, results
-from . import jobs
 from ..scenario import Scenario
+from . import jobs
 from .panels import Panels
 from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsView,
                        View)
