@@ -117,8 +117,10 @@ class WorkbenchApp:
         """Clients that disconnected before their session was registered."""
         self._lock = threading.Lock()
         server.gui.configure_theme(control_width="medium", show_share_button=False)
-        server.scene.add_grid("/grid", width=24.0, height=24.0, cell_size=0.5,
-                              section_size=2.0, position=(10.0, 0.0, 0.0), plane="xy")
+        # The floor under the vehicles (y ≈ 0), the planar maps (x in [0, 20], in the x–z
+        # plane) and the 3-D maps (x, y in [0, 20], z up from 0).
+        server.scene.add_grid("/grid", width=24.0, height=36.0, cell_size=0.5,
+                              section_size=2.0, position=(10.0, 6.0, 0.0), plane="xy")
         server.initial_camera.position, server.initial_camera.look_at = CAMERAS["vehicle"]
         server.on_client_connect(self._connect)
         server.on_client_disconnect(self._disconnect)
