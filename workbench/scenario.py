@@ -85,6 +85,20 @@ _MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal
              "max_iter")
 
 
+def read_file(path: str | Path, field_name: str) -> str:
+    """The text of a user's file (UTF-8, at most MAX_FILE_BYTES), or a ConfigError naming
+    ``field_name``."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(field_name, f"no such file: {path}")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise ConfigError(field_name, f"{path} is larger than {MAX_FILE_BYTES} bytes")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(field_name, f"{path} is not UTF-8 text") from None
+
+
 @dataclass
 class Scenario:
     """One closed-loop run, as the user wrote it (degrees where files use degrees)."""
@@ -111,11 +125,7 @@ class Scenario:
     def from_file(cls, path: str | Path) -> "Scenario":
         """Read a TOML (or ``.json``) scenario file; errors name the field at fault."""
         path = Path(path)
-        if not path.is_file():
-            raise ConfigError("scenario", f"no such file: {path}")
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ConfigError("scenario", f"{path} is larger than {MAX_FILE_BYTES} bytes")
-        text = path.read_text(encoding="utf-8")
+        text = read_file(path, "scenario")
         return cls.from_text(text, json_format=path.suffix.lower() == ".json", source=str(path))
 
     @classmethod

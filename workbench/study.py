@@ -69,7 +69,7 @@ import models
 from models import ConfigError, did_you_mean, reject_unknown
 
 from . import batch
-from .scenario import MAX_FILE_BYTES, Scenario, transfer
+from .scenario import Scenario, read_file, transfer
 
 STUDY_DIR = Path(str(files("static").joinpath("studies")))
 """Folder of the shipped studies (``static/studies/*.toml``), through the package."""
@@ -150,12 +150,7 @@ class Study:
     # -- reading ---------------------------------------------------------------------
     @classmethod
     def from_file(cls, path: str | Path) -> "Study":
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError("study", f"no such file: {path}")
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ConfigError("study", f"{path} is larger than {MAX_FILE_BYTES} bytes")
-        return cls.from_text(path.read_text(encoding="utf-8"), source=str(path))
+        return cls.from_text(read_file(path, "study"), source=str(path))
 
     @classmethod
     def from_text(cls, text: str, *, source: str = "study") -> "Study":
