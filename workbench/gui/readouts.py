@@ -10,7 +10,6 @@ from types import SimpleNamespace
 from typing import Any, Sequence
 
 import numpy as np
-import plotly.graph_objects as go
 import plotly.io as pio
 
 import models
@@ -76,12 +75,22 @@ class PreparedFigure:
         return self.spec["data"]
 
 
+class _NothingYet:
+    """A figure viser draws as nothing: an empty JSON string makes the page render a bare
+    ``div``. A plot created with a real (even empty) figure calls plotly.js at once, and
+    when viser then re-docks the results panel during page load it purges that node while
+    plotly.js's draw is still pending, which throws in the page."""
+
+    def to_json(self) -> str:
+        return ""
+
+
 class ResponsePlot:
     """One plotly element; the figure is laid out by :func:`workbench.plots.response_figure`
     when the set of vehicles or signals changes, otherwise only trace data are replaced."""
 
     def __init__(self, gui: Any) -> None:
-        self.handle = gui.add_plotly(go.Figure(layout={"height": 200}), aspect=1.0)
+        self.handle = gui.add_plotly(_NothingYet(), aspect=1.0)
         self._key: tuple = ()
         self._spec: dict | None = None
         self._slots: list[tuple[int, str, str]] = []
