@@ -87,8 +87,14 @@ def _probe() -> dict[str, Any]:
     return {"pid": os.getpid(), "workbench": os.path.dirname(workbench.__file__)}
 
 
-def run_scenario(data: dict[str, Any]) -> dict[str, Any]:
+def run_scenario(data: dict[str, Any], *, cancel: Any = None,
+                 progress: Callable[[float], None] | None = None) -> dict[str, Any]:
     """One engine run of plain scenario data (``Scenario.from_dict`` form), in a worker.
+
+    ``cancel`` (anything with ``is_set()``) and ``progress(fraction)`` go to
+    :func:`workbench.engine.run`: the browser's design study hands its cells to the
+    server's ``EnginePool.call``, which passes both, so a cancelled study stops the runs in
+    flight too.
 
     Returns
     -------
@@ -104,7 +110,7 @@ def run_scenario(data: dict[str, Any]) -> dict[str, Any]:
 
     start = time.perf_counter()
     try:
-        result = run(Scenario.from_dict(data))
+        result = run(Scenario.from_dict(data), cancel=cancel, progress=progress)
     except ConfigError as exc:
         return _error_result(f"{exc.field}: {exc.message}", start)
     except Exception as exc:  # a bug or numerical breakdown: a row that says so, not a crash

@@ -7,8 +7,9 @@ inputs; metric and summary fields; the bound excesses), is here, as is the docum
 format around it, so that the CLI and the GUI read the same files the same way.
 
 A session document (``format`` :data:`EXPORT_FORMAT`) is a JSON object with
-``scenario`` (what ``workbench run`` reads), ``view`` and ``planner`` (the browser's own
-options), and optionally ``result`` and ``compare_result`` (``Result.to_dict()`` each).
+``scenario`` (what ``workbench run`` reads), ``view``, ``planner`` and ``study`` (the
+browser's own options), and optionally ``result`` and ``compare_result``
+(``Result.to_dict()`` each) and ``study_result`` (the browser's last design study).
 ``workbench run`` accepts it unchanged: its ``scenario`` key holds the scenario.
 """
 
@@ -31,8 +32,10 @@ from .scenario import Scenario
 
 EXPORT_FORMAT = "appendage-workbench/session-1"
 """``format`` of a session document; any ``appendage-workbench/…`` is read."""
-DOCUMENT_KEYS = ("format", "scenario", "view", "planner", "result", "compare_result")
-"""Top-level keys of a session document."""
+DOCUMENT_KEYS = ("format", "scenario", "view", "planner", "study", "result", "compare_result",
+                 "study_result")
+"""Top-level keys of a session document (``study``: the browser's design-study options;
+``study_result``: its last design study, checked by ``workbench.gui.settings``)."""
 MAX_DOCUMENT_BYTES = 1 << 20
 """Largest document read from a browser (1 MiB; an export of a 60 s run is ≈ 0.3 MiB)."""
 MAX_NAME_CHARS = 200

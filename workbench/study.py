@@ -509,6 +509,20 @@ def _partner(ours: dict[str, Any]) -> dict[str, Any]:
     return Scenario.from_dict(data).to_dict()
 
 
+def partner_of(scenario: Mapping[str, Any]) -> dict[str, Any]:
+    """The conventional partner's scenario of an appendage vehicle's scenario (plain data,
+    normalised; the module docstring's rule): what a study's partner flies, and the
+    browser's comparison vehicle, so that a heatmap cell loaded into the vehicle view is
+    compared with the very partner its benefit was computed against.
+
+    Raises
+    ------
+    ConfigError
+        ``model`` when the vehicle has no conventional partner.
+    """
+    return _partner(dict(scenario))
+
+
 def _shared_states(model_names: Iterable[str]) -> list[str]:
     out: list[str] = []
     for name in model_names:

@@ -28,6 +28,8 @@ class Saved:
     settings: Settings
     result: Any = None
     partner: Any = None
+    study: Any = None
+    """The last design study (:class:`~.settings.StudyRecord`)."""
     saved_at: float = field(default_factory=time.time)
 
 
@@ -185,7 +187,8 @@ class WorkbenchApp:
             session.close()
             return
         if saved is not None and saved.result is not None:
-            session.restore(session.settings, result=saved.result, partner=saved.partner)
+            session.restore(session.settings, result=saved.result, partner=saved.partner,
+                            study=saved.study)
             session.show_message("resumed your previous session")
         else:
             session.request_run()

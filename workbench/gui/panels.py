@@ -26,9 +26,10 @@ from models import ConfigError
 from ..defaults import MPC_CONTROLLERS
 from ..experiments import list_experiments, runs
 from . import settings as st
-from .protocol import Commands, Mutation, PlannerState, PlaybackView, Progress, ResultsView
-from .readouts import ResponsePlot, default_signals, metrics_markdown, planner_markdown
-from .readouts import run_weights_markdown
+from .protocol import (Commands, Mutation, PlannerState, PlaybackView, Progress, ResultsView,
+                       StudyView)
+from .readouts import ResponsePlot, StudyPlot, cell_markdown, default_signals
+from .readouts import metrics_markdown, planner_markdown, run_weights_markdown, study_markdown
 
 TITLES = {name: models.SPECS[name].title for name in models.NAMES}
 MODEL_BY_TITLE = {title: name for name, title in TITLES.items()}
@@ -69,6 +70,9 @@ class Panels:
         self.signal_boxes: dict[str, Any] = {}
         self._last_slider_sync = 0.0
         self._progress_lock = threading.Lock()
+        self._study: StudyView | None = None
+        """The design study last drawn (the cell picker redraws it)."""
+        self._study_lock = threading.Lock()
 
         self._build_status(gui)
         self._build_vehicle(gui, settings)
@@ -81,7 +85,7 @@ class Panels:
         self._build_playback(gui, settings)
         self._build_planner(gui, settings.planner)
         self._build_session(gui)
-        self._build_results(gui)
+        self._build_results(gui, settings)
         self.rebuild(settings)
 
     # -- callbacks: the user's changes, never the panels' own -------------------------
@@ -276,7 +280,7 @@ class Panels:
         self.upload.on_upload(lambda e: self.import_upload(e.target.value.name,
                                                            e.target.value.content))
 
-    def _build_results(self, gui: Any) -> None:
+    def _build_results(self, gui: Any, s: st.Settings) -> None:
         self.results_panel = gui.add_panel()
         with self.results_panel.add_tab("Response"):
             self.plot = ResponsePlot(gui)
@@ -285,9 +289,102 @@ class Panels:
             self.signals_folder = gui.add_folder("Signals plotted", expand_by_default=False)
         with self.results_panel.add_tab("Planner"):
             self.planner_md = gui.add_markdown("*regenerate the graph to plan*")
+        with self.results_panel.add_tab("Design study"):
+            self._build_study(gui, s)
         gui.main_panel.dock_left()  # keep the middle of the page for the 3-D scene
         self.results_panel.dock_right()
         self.results_panel.set_width(520)
+
+    def _build_study(self, gui: Any, s: st.Settings) -> None:
+        """The design study (issue 11): options, Run / Cancel and progress, the heatmap,
+        and the cell picker that loads a cell into the vehicle view. viser 1.1 sends no
+        plotly click events to Python, so a cell is picked by its two values."""
+        x, y = s.study["axes"]
+        with gui.add_folder("Study settings"):
+            self.study_x = gui.add_dropdown("x axis", st.STUDY_AXES, initial_value=x)
+            self.study_y = gui.add_dropdown("y axis", st.STUDY_AXES, initial_value=y)
+            self.study_values: dict[str, Any] = {}
+            for axis in st.STUDY_AXES:
+                rng = st.STUDY_RANGES[axis]
+                self.study_values[axis] = gui.add_text(
+                    _study_label(axis), _values_text(s.study["values"][axis]),
+                    visible=axis in (x, y),
+                    hint=f"1 to {st.MAX_STUDY_VALUES} values in {rng.describe()}, "
+                         "comma-separated")
+            metrics = st.study_metrics(s.model) or (s.study["metric"],)
+            self.study_metric = gui.add_dropdown(
+                "metric", metrics, initial_value=s.study["metric"],
+                hint="the heatmap shows ours / the conventional partner's (< 1: the "
+                     "appendage helps); a new choice redraws without re-running")
+            self.study_note = gui.add_markdown("")
+            self.study_run = gui.add_button("Run design study")
+            self.study_cancel = gui.add_button("Cancel design study", color="red")
+            self.study_progress = gui.add_progress_bar(0.0, visible=False, animated=False)
+            self.study_line = gui.add_markdown("")
+        self.study_plot = StudyPlot(gui)
+        self.study_md = gui.add_markdown(
+            "*choose two axes and their values, then **Run design study**: every cell "
+            "flies the current vehicle's settings and its conventional partner*")
+        with gui.add_folder("Load a cell"):
+            self.study_pick = (gui.add_dropdown("cell: x", ("—",)),
+                               gui.add_dropdown("cell: y", ("—",)))
+            self.cell_md = gui.add_markdown("")
+            self.load_cell = gui.add_button("Load this case (with its partner)")
+        self._wire_study()
+
+    def _wire_study(self) -> None:
+        def change(mutate: Mutation) -> None:  # options only: no run, controls re-set
+            self.cmd.change(mutate, rerun=False, resync=True)
+
+        self._on(self.study_x, lambda e: change(lambda s: s.set_study_axis(0, e.target.value)))
+        self._on(self.study_y, lambda e: change(lambda s: s.set_study_axis(1, e.target.value)))
+        for axis, handle in self.study_values.items():
+            self._on(handle, lambda e, a=axis: change(
+                lambda s: s.set_study_values(a, e.target.value)))
+        self._on(self.study_metric, self._metric_cb)
+        self.study_run.on_click(lambda e: self.cmd.study_request())
+        self.study_cancel.on_click(lambda e: self.cmd.cancel_study())
+        for handle in self.study_pick:
+            self._on(handle, lambda e: self._draw_study())
+        self.load_cell.on_click(lambda e: self._load_cell())
+
+    def _metric_cb(self, event: Any) -> None:
+        if self.cmd.change(lambda s: s.set_study_metric(event.target.value), rerun=False,
+                           resync=True):
+            self.cmd.redraw_study()
+
+    def _picked(self) -> tuple[tuple[int, int] | None, dict[str, float] | None]:
+        """The cell the picker names: ((row i, column j), {axis: value}), or (None, None)."""
+        view = self._study
+        if view is None:
+            return None, None
+        rec = view.record
+        index = []
+        for handle, axis in zip(self.study_pick, rec.axes):
+            labels = [st.value_text(v) for v in rec.values[axis]]
+            if handle.value not in labels:
+                return None, None
+            index.append(labels.index(handle.value))
+        values = {a: rec.values[a][k] for a, k in zip(rec.axes, index)}
+        return (index[1], index[0]), values  # y picks the row, x the column
+
+    def _draw_study(self) -> None:
+        with self._study_lock:
+            view = self._study
+            if view is None:
+                return
+            picked, values = self._picked()
+            self.study_plot.update(view, picked)
+            self.study_md.content = study_markdown(view)
+            self.cell_md.content = cell_markdown(view, values)
+
+    def _load_cell(self) -> None:
+        _, values = self._picked()
+        if values is None:
+            self.set_status("pick a cell of a design study first (Run design study)",
+                            level="warning")
+            return
+        self.cmd.load_study_cell(values)
 
     # -- the controls of one vehicle ----------------------------------------------------
     def rebuild(self, settings: st.Settings) -> None:
@@ -431,6 +528,7 @@ class Panels:
             self._sync_values(settings)
             self._sync_signals(settings)
             self._sync_planner(settings.planner)
+            self._sync_study(settings)
         self.refresh_notes(settings)
 
     def _sync_vehicle(self, s: st.Settings) -> None:
@@ -503,6 +601,30 @@ class Panels:
         _set(self.mc_runs, int(p["runs"]))
         _set(self.mc_angles, _angles_text(p["angles_deg"]))
 
+    def _sync_study(self, s: st.Settings) -> None:
+        x, y = s.study["axes"]
+        _set(self.study_x, x)
+        _set(self.study_y, y)
+        for axis, handle in self.study_values.items():
+            shown = axis in (x, y)
+            if handle.visible != shown:
+                handle.visible = shown
+            _set(handle, _values_text(s.study["values"][axis]))
+        metrics = st.study_metrics(s.model)
+        options = metrics or (s.study["metric"],)
+        if tuple(self.study_metric.options) != options:
+            self.study_metric.options = options
+        _set(self.study_metric, s.study["metric"])
+        self.study_metric.disabled = self.study_run.disabled = not metrics
+        n = [len(s.study["values"][a]) for a in (x, y)]
+        note = (f"*{n[0]} × {n[1]} = {n[0] * n[1]} cells over the current settings of "
+                f"{TITLES[s.model]} ({LABEL_BY_CONTROLLER[s.controller]}), each also flown "
+                f"by {TITLES[models.CONVENTIONAL_OF[s.model]]}*" if metrics else
+                f"*a design study varies the appendage: pick "
+                f"{' or '.join(TITLES[m] for m in models.CONVENTIONAL_OF)} under Vehicle*")
+        if self.study_note.content != note:
+            self.study_note.content = note
+
     def refresh_notes(self, settings: st.Settings) -> None:
         """The weights as numbers and the settings no control shows."""
         q, r = settings.weights()
@@ -538,6 +660,39 @@ class Panels:
             label = "Pause" if view.playing else "Play"
             if self.play.label != label:
                 self.play.label = label
+
+    # -- the design study ---------------------------------------------------------------
+    def show_study(self, view: StudyView | None) -> None:
+        """The heatmap, its summary and the cell picker (its options: the study's values;
+        a pick that is still one of them stays)."""
+        with self._study_lock:
+            self._study = view
+            if view is None:
+                self.study_plot.clear()
+                return
+            rec = view.record
+            with self._quietly():
+                for handle, axis in zip(self.study_pick, rec.axes):
+                    label = f"cell: {_study_label(axis)}"
+                    if handle.label != label:
+                        handle.label = label
+                    options = tuple(st.value_text(v) for v in rec.values[axis])
+                    if tuple(handle.options) != options:
+                        keep = handle.value if handle.value in options else options[0]
+                        handle.options = options
+                        _set(handle, keep)
+        self._draw_study()
+
+    def show_study_progress(self, fraction: float | None, text: str = "") -> None:
+        if fraction is None:
+            if self.study_progress.visible:
+                self.study_progress.visible = False
+        else:
+            self.study_progress.value = float(min(max(fraction, 0.0), 1.0) * 100.0)
+            if not self.study_progress.visible:
+                self.study_progress.visible = True
+        if self.study_line.content != text:
+            self.study_line.content = text
 
     # -- status -----------------------------------------------------------------------
     def set_status(self, text: str, *, level: str = "info") -> None:
@@ -595,6 +750,15 @@ def _set(handle: Any, value: Any) -> None:
 
 def _clip(value: float, rng: st.FieldRange) -> float:
     return min(max(float(value), rng.low), rng.high)
+
+
+def _values_text(values: Sequence[float]) -> str:
+    """A design-study axis's values as its text box shows them."""
+    return ", ".join(st.value_text(v) for v in values)
+
+
+def _study_label(axis: str) -> str:
+    return f"{axis} ({st.study_unit(axis)})"
 
 
 def _angles_text(angles: Sequence[float]) -> str:

@@ -1,22 +1,24 @@
 """What a session and its panels say to each other: the one interface between them.
 
 The session (:mod:`.session`) owns one browser's state — its settings, its results, the
-planner's outputs, playback — and the worker thread that computes them. The panels
-(:mod:`.panels`) draw snapshots of that state and turn the user's changes into commands.
+planner's outputs, the design study, playback — and the worker threads that compute them.
+The panels (:mod:`.panels`) draw snapshots of that state and turn the user's changes into
+commands.
 Neither reaches into the other: the panels know the session only as :class:`Commands`,
 the session knows the panels only as :class:`View`, and :mod:`.panels` never imports
 :mod:`.session` (``tests/test_gui.py`` checks both).
 
-Threads: the session calls its view with its own lock held (from the owner thread, or the
-viser callback thread that made a change); commands may come from any thread.
+Threads: the session calls its view with its own lock held (from the owner thread, the
+design study's thread, or the viser callback thread that made a change); commands may come
+from any thread.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Mapping, Protocol, Sequence
 
-from .settings import Settings
+from .settings import Settings, StudyRecord
 
 Mutation = Callable[[Settings], "str | None"]
 """A change of settings: applied by the session, returns a warning to show (or None);
@@ -86,6 +88,26 @@ class PlaybackView:
     playing: bool
 
 
+@dataclass(frozen=True)
+class StudyView:
+    """A design study to draw: its record (axes, values, base, rows so far) and the metric
+    the settings choose now (rows hold every metric: a new choice needs no re-run).
+
+    Attributes
+    ----------
+    record : StudyRecord
+        A snapshot (its ``rows`` list is not appended to while drawn).
+    metric : str
+        ``<state>.<metric>`` or ``summary.<key>`` (:func:`~.settings.study_metrics`).
+    running : bool
+        The study is still running: cells without a row are pending, not empty.
+    """
+
+    record: StudyRecord
+    metric: str
+    running: bool = False
+
+
 class Commands(Protocol):
     """What the panels may ask of their session (from any thread)."""
 
@@ -116,6 +138,21 @@ class Commands(Protocol):
 
     def seek(self, t: float) -> None:
         """Show the run at ``t`` s (pauses)."""
+
+    def study_request(self) -> None:
+        """Run the design study of the settings over the current scenario (newest request
+        wins: a running study is cancelled)."""
+
+    def cancel_study(self) -> None:
+        """Cancel a running or pending design study (the cells done so far are kept)."""
+
+    def redraw_study(self) -> None:
+        """Draw the kept design study again (the metric changed), without a re-run."""
+
+    def load_study_cell(self, values: Mapping[str, Any]) -> bool:
+        """Load one cell of the kept design study, {axis: value} of both axes, into the
+        vehicle view with its partner (compare on) and run it; False, with a message, if
+        refused."""
 
     def export(self, kind: str) -> None:
         """Send the browser a file: "json" (settings + results) or "toml" (scenario)."""
@@ -148,6 +185,13 @@ class View(Protocol):
 
     def sync_playback(self, view: PlaybackView, *, throttle: bool = False) -> None:
         """The time slider and the Play/Pause label."""
+
+    def show_study(self, view: StudyView | None) -> None:
+        """The design study's heatmap, its summary and the cell picker (None: no study)."""
+
+    def show_study_progress(self, fraction: float | None, text: str = "") -> None:
+        """The design study's progress bar (a fraction in [0, 1]; None hides it) and its
+        line (``3/16 cells, 2.1/s, ETA 0:06``)."""
 
     def set_status(self, text: str, *, level: str = "info") -> None:
         """The status line ("info", "warning" or "error")."""

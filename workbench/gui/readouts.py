@@ -1,11 +1,12 @@
 """What the results panel shows: the response plot (plotly, sent through viser), the
-metrics table with each bound's excess, the weights each run used and the planner's
-summary. Pure rendering of results; no controls, no session.
+metrics table with each bound's excess, the weights each run used, the planner's summary
+and the design study's heatmap. Pure rendering of results; no controls, no session.
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from types import SimpleNamespace
 from typing import Any, Sequence
 
@@ -15,10 +16,12 @@ import plotly.io as pio
 
 import models
 
+from .. import study
 from ..engine import EXCEEDED
 from ..experiments import fmt
 from ..planning import GOAL_REGION
 from ..plots import response_figure
+from .settings import study_unit, value_text
 
 PLOT_POINTS = 400
 """Samples per trace sent to the browser: enough for the eye, a fifth of a 10 s run."""
@@ -215,3 +218,132 @@ def planner_markdown(ps: Any) -> str:
                          f"{r['timeout_rate']:.0%} | {r['violation_rate']:.0%} | "
                          f"{'—' if region is None else f'{region:.0%}'} |")
     return "\n".join(lines) or "*regenerate the graph to plan*"
+
+
+# -- the design study ----------------------------------------------------------------------
+RATIO_CLIP = 2.0
+"""Colours of the benefit heatmap span [0, 2] (white at 1); a cell's text is its true ratio."""
+
+
+class StudyPlot:
+    """The design study's heatmap: one plotly element, hidden until a study is drawn; the
+    figure is plain plotly data (:class:`PreparedFigure`) of
+    :func:`workbench.study.heatmap_data`."""
+
+    def __init__(self, gui: Any) -> None:
+        self.handle = gui.add_plotly(go.Figure(layout={"height": 200}), aspect=0.95,
+                                     visible=False)
+        self.data: dict | None = None
+        """:func:`workbench.study.heatmap_data` of the figure last sent (None: none)."""
+        self._spec: dict | None = None
+        self.updates = 0
+
+    @property
+    def figure(self) -> PreparedFigure | None:
+        return None if self._spec is None else PreparedFigure(self._spec)
+
+    def update(self, view: Any, picked: tuple[int, int] | None = None) -> None:
+        """Draw ``view`` (a :class:`~.protocol.StudyView`); ``picked`` = (row i, column
+        j) of the cell the picker names, outlined."""
+        rec = view.record
+        self.data = study.heatmap_data(rec.study, rec.rows, view.metric)
+        self._spec = study_figure(view, self.data, picked)
+        self.handle.figure = PreparedFigure(self._spec)
+        if not self.handle.visible:
+            self.handle.visible = True
+        self.updates += 1
+
+    def clear(self) -> None:
+        self.data = self._spec = None
+        if self.handle.visible:
+            self.handle.visible = False
+
+
+def _ratio_text(v: float | None, status: str | None, running: bool) -> str:
+    if status is None:
+        return "…" if running else "—"  # no row yet: pending while the study runs
+    if status != "ok":  # ours diverged or was refused (ratio ∞), or the partner's did (0)
+        return status.replace("diverged", "div.").replace("partner ", "partner<br>")
+    if v is None:
+        return "—"
+    return "∞" if math.isinf(v) else f"{v:.2f}"
+
+
+def study_figure(view: Any, data: dict, picked: tuple[int, int] | None = None) -> dict:
+    """The heatmap of ``data`` (:func:`workbench.study.heatmap_data` of ``view``) as plotly
+    data: x and y are the study's axes (categories: the values as given), z the benefit
+    ratio ours / partner's clipped to [0, :data:`RATIO_CLIP`] (blue < 1: the appendage
+    helps), each cell's text its ratio or status."""
+    rec = view.record
+    xa, ya = rec.axes
+    ux, uy = study_unit(xa), study_unit(ya)
+    z = [[None if v is None else min(v, RATIO_CLIP) for v in line] for line in data["z"]]
+    text = [[_ratio_text(v, st, view.running) for v, st in zip(line, sts)]
+            for line, sts in zip(data["z"], data["status"])]
+    trace = {"type": "heatmap", "x": [value_text(v) for v in data["x"]],
+             "y": [value_text(v) for v in data["y"]], "z": z, "text": text,
+             "texttemplate": "%{text}", "zmin": 0.0, "zmax": RATIO_CLIP,
+             "colorscale": "RdBu_r", "xgap": 2, "ygap": 2,
+             "hovertemplate": f"{xa} = %{{x}} {ux}<br>{ya} = %{{y}} {uy}<br>ours / partner's "
+                              "= %{text}<extra></extra>",
+             "colorbar": {"title": {"text": "ours / partner's"}, "thickness": 12}}
+    shapes = []
+    if picked is not None:
+        i, j = picked
+        shapes.append({"type": "rect", "xref": "x", "yref": "y", "x0": j - 0.5,
+                       "x1": j + 0.5, "y0": i - 0.5, "y1": i + 0.5,
+                       "line": {"color": "black", "width": 3}})
+    layout = {"title": {"text": f"benefit in {view.metric}: ours / partner's (blue < 1: the "
+                                f"appendage helps)", "font": {"size": 12}},
+              "xaxis": {"title": {"text": f"{xa} ({ux})"}, "type": "category"},
+              "yaxis": {"title": {"text": f"{ya} ({uy})"}, "type": "category"},
+              "margin": {"t": 50, "l": 60, "r": 10, "b": 50}, "font": {"size": 10},
+              "shapes": shapes}
+    return {"data": [trace], "layout": layout}
+
+
+def study_markdown(view: Any) -> str:
+    """What a design study is and what it found: vehicle and controller it varied, its
+    axes, cells done, runs and time, and how often the appendage helps or hurts in the
+    metric shown (ties within :data:`workbench.study.BENEFIT_TIE`)."""
+    rec = view.record
+    base = rec.base
+    done = len(rec.rows)
+    state = ("running" if view.running else "complete" if rec.complete
+             else "cancelled: the cells done are kept")
+    ratios = [r.get(f"benefit.{view.metric}") for r in rec.rows]
+    numbers = [float(v) for v in ratios if v is not None]
+    tie = study.BENEFIT_TIE
+    helps = sum(v < 1 - tie for v in numbers)
+    hurts = sum(v > 1 + tie for v in numbers)
+    median = statistics.median(numbers) if numbers else None
+    lines = [f"**Design study** of {models.SPECS[rec.model].title}, "
+             f"{base.get('controller', 'lqr')}, {fmt(base.get('duration', 10.0))} s: "
+             f"{rec.axes[0]} × {rec.axes[1]}, {done} of {rec.cells} cells ({state})"
+             + (f", {rec.runs} runs in {rec.wall_time_s:.1f} s" if rec.runs else ""),
+             "", f"benefit in **{view.metric}** (ours / conventional partner's; < 1: the "
+                 f"appendage helps): helps in {helps}, hurts in {hurts}, tie (±{tie:.0%}) in "
+                 f"{len(numbers) - helps - hurts}"
+             + (f", no figure in {done - len(numbers)}" if done > len(numbers) else "")
+             + (f"; median {'∞' if math.isinf(median) else f'{median:.3g}'}"
+                if median is not None else "")]
+    return "\n".join(lines)
+
+
+def cell_markdown(view: Any, values: dict | None) -> str:
+    """One cell's figures: ours, the partner's and the ratio of the metric shown, and both
+    runs' statuses (``values``: {axis: value}; None: no cell picked)."""
+    if values is None:
+        return ""
+    rec, m = view.record, view.metric
+    where = ", ".join(f"{a} = {value_text(values[a])} {study_unit(a)}" for a in rec.axes)
+    row = rec.row(values)
+    if row is None:
+        return f"*{where}: {'running…' if view.running else 'not run'}*"
+    ratio = row.get(f"benefit.{m}")
+    verdict = ("" if ratio is None else " (the appendage helps)" if ratio < 1 - study.BENEFIT_TIE
+               else " (the appendage hurts)" if ratio > 1 + study.BENEFIT_TIE else " (a tie)")
+    shown = "—" if ratio is None else "∞" if math.isinf(ratio) else f"{ratio:.3g}"
+    return (f"{where}: {m} ours {fmt(row.get(m), 3)}, partner {fmt(row.get(f'partner.{m}'), 3)}"
+            f" → **{shown}**{verdict}; runs: {row.get('status')} / "
+            f"{row.get('partner.status')}")

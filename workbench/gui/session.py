@@ -7,7 +7,10 @@ viser runs browser callbacks in a 32-thread pool; a slider drag fires many at on
 callbacks (the panels) only send :class:`~.protocol.Commands`: a change of settings is
 applied under the session lock (microseconds) and the run is queued on the session's
 :class:`~.worker.Worker`, whose one thread runs the engine and then updates this browser's
-plots, tables and scene, so viser's event loop never waits for the engine.
+plots, tables and scene, so viser's event loop never waits for the engine. A design study
+(many runs: seconds to a minute) has a worker of its own, so the vehicle view stays live
+while it runs; its cells go to the server's engine processes when there are some
+(:func:`.jobs.run_study`).
 
 Failures
 --------
@@ -31,15 +34,21 @@ from typing import Any, Callable, Mapping, Sequence
 
 from models import ConfigError
 
-from .. import engine, results
+from .. import batch, engine, results
 from ..scenario import Scenario
+from ..study import BENEFIT_TIE
 from . import jobs
 from .panels import Panels
 from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsView,
-                       View)
+                       StudyView, View)
 from .scene import SceneView, track_from_result, track_from_trajectory
-from .settings import Settings, partner_model, planner_map, transfer
+from .settings import (Settings, StudyRecord, axis_label, comparison_scenario,
+                       design_study, planner_map, slim_row, study_metrics)
 from .worker import Worker
+
+STUDY_DRAW_S = 0.5
+"""A running design study's heatmap is redrawn at most this often (each draw sends the
+whole figure)."""
 
 SETTINGS_KEY = "workbench.settings"
 """The browser's localStorage key of its settings (survive a server restart)."""
@@ -107,6 +116,11 @@ class Session:
         self.latencies_ms: collections.deque[float] = collections.deque(maxlen=1000)
         self.runs_done = 0
         self.planner = PlannerState()
+        self.study: StudyRecord | None = None
+        """The last design study: complete, or cancelled with the cells it finished."""
+        self._study_partial: StudyRecord | None = None
+        """The running study's record (kept by a user's cancel)."""
+        self._closed = False
         self.playback = Playback()
         self.view_mode = "vehicle"
         self._notice: tuple[str, str] = ("", "info")
@@ -114,6 +128,8 @@ class Session:
         self.engine_pool = engine_pool
         self.worker = Worker(f"workbench-{name}", on_error=self._job_failed,
                              on_finished=self._job_finished, debounce_s=debounce_s)
+        self.study_worker = Worker(f"workbench-{name}-study", on_error=self._study_failed,
+                                   on_finished=self._study_finished, debounce_s=debounce_s)
         with self.lock:
             self.view = SceneView(scene, prefix=prefix)
             """The 3-D scene (vehicles, planner map)."""
@@ -193,11 +209,12 @@ class Session:
             except Exception:
                 pass
 
-    def saved_state(self) -> tuple[Settings, engine.Result | None, engine.Result | None]:
-        """(a copy of the settings, the last good result, its comparison): what outlives
-        the browser's connection."""
+    def saved_state(self) -> tuple[Settings, engine.Result | None, engine.Result | None,
+                                   StudyRecord | None]:
+        """(a copy of the settings, the last good result, its comparison, the last design
+        study): what outlives the browser's connection."""
         with self.lock:
-            return copy.deepcopy(self.settings), self.result, self.partner
+            return copy.deepcopy(self.settings), self.result, self.partner, self.study
 
     # -- engine runs -------------------------------------------------------------------
     def request_run(self) -> None:
@@ -206,7 +223,7 @@ class Session:
             main = self.settings.scenario_copy()
             compare = self.settings.compare
             notice, self._notice = self._notice, ("", "info")
-        partner = (lambda: transfer(main, partner_model(main["model"]))) if compare else None
+        partner = (lambda: comparison_scenario(main)) if compare else None
         changed_at = time.perf_counter()
         self.worker.submit("run", lambda cancel: self._compute(main, partner, cancel,
                                                                changed_at, notice),
@@ -407,10 +424,14 @@ class Session:
             self.show_message(f"loaded preset {label}; running…")
 
     def export_dict(self) -> dict[str, Any]:
-        """The session document (:func:`workbench.results.export_document`): settings and
-        last good results; ``workbench run`` accepts it unchanged."""
+        """The session document (:func:`workbench.results.export_document`): settings,
+        last good results and the last design study (``study_result``); ``workbench run``
+        accepts it unchanged."""
         with self.lock:
-            return results.export_document(self.settings.to_dict(), self.result, self.partner)
+            doc = results.export_document(self.settings.to_dict(), self.result, self.partner)
+            if self.study is not None:
+                doc["study_result"] = self.study.to_dict()
+            return doc
 
     def export_json(self) -> str:
         """:meth:`export_dict` as JSON (:func:`workbench.results.dumps`)."""
@@ -452,23 +473,31 @@ class Session:
             data = results.parse(text, filename=filename)
             settings = Settings.from_dict(data)
             result, partner = results.results_of(data)
+            record = None
+            if isinstance(data, Mapping) and not results.is_result(data) \
+                    and data.get("study_result") is not None:
+                record = StudyRecord.from_dict(data["study_result"])
         except ConfigError as exc:
             with self.lock:
                 self.show_message(f"import: {exc.field}: {exc.message}", level="error")
             return False
-        self.restore(settings, result=result, partner=partner)
+        self.restore(settings, result=result, partner=partner, study=record)
         self.show_message(f"imported {filename}")
         return True
 
     def restore(self, settings: Settings, *, result: engine.Result | None = None,
-                partner: engine.Result | None = None) -> None:
-        """Adopt settings (and results): controls follow; re-run unless the result is
-        of exactly these settings."""
+                partner: engine.Result | None = None, study: StudyRecord | None = None
+                ) -> None:
+        """Adopt settings (and results, and a design study): controls follow; re-run unless
+        the result is of exactly these settings."""
         with self.lock:
             replan = settings.planner != self.settings.planner
             self.settings = settings
             self.panels.rebuild(self.settings)
             self._remember()
+            if study is not None:
+                self.study = study
+                self.panels.show_study(self._study_view())
             current = result is not None and _same_scenario(settings.scenario, result)
             if result is not None:
                 self.result, self.partner, self.failed = result, partner, None
@@ -602,14 +631,167 @@ class Session:
         self.show_message(f"Monte Carlo ({value.get('model')}): "
                           f"{len(value.get('runs', []))} flights{done}")
 
+    # -- the design study --------------------------------------------------------------
+    def study_request(self) -> None:
+        """Run the design study of the settings over the current scenario in the study
+        worker (newest request wins: a running study is cancelled, its cells in flight
+        too)."""
+        with self.lock:
+            options = copy.deepcopy(self.settings.study)
+            base = self.settings.scenario_copy()
+        self.study_worker.submit("study", lambda cancel: self._study_job(base, options, cancel),
+                                 self._deliver_study)
+
+    def cancel_study(self) -> None:
+        """Cancel a pending or running design study; the cells it finished are kept."""
+        self.study_worker.cancel("study")
+
+    def _study_view(self, record: StudyRecord | None = None, *,
+                    running: bool = False) -> StudyView | None:
+        record = record if record is not None else self.study
+        if record is None:
+            return None
+        snapshot = copy.copy(record)
+        snapshot.rows = list(record.rows)  # drawn while the study thread appends rows
+        return StudyView(snapshot, self.settings.study["metric"], running)
+
+    def redraw_study(self) -> None:
+        """Draw the kept study in the metric the settings now choose (milliseconds: no
+        re-run, so here in the caller's thread)."""
+        with self.lock:
+            if self.study is not None and self._study_partial is None:
+                self.panels.show_study(self._study_view())
+
+    def _study_job(self, base: dict, options: dict, cancel: threading.Event
+                   ) -> StudyRecord | None:
+        """Build the study (every cell's scenario checked: a value the engine refuses is a
+        message naming ``study.<axis>``), draw its empty grid, run it (:func:`.jobs.
+        run_study`), redrawing as rows arrive."""
+        self._study_partial = None
+        s = design_study(base, options)
+        axes = tuple(options["axes"])
+        record = StudyRecord(axes, {a: list(options["values"][a]) for a in axes}, base, [], s,
+                             complete=False)
+        metrics = study_metrics(record.model)
+        drawn = [0.0]
+
+        def on_row(row: dict) -> None:
+            record.rows.append(slim_row(row, metrics))
+
+        def progress(p: batch.Progress) -> None:
+            if cancel.is_set():
+                return  # a newer study or a cancel: this one's picture is stale
+            with self.lock:
+                self.panels.show_study_progress(p.done / max(p.total, 1),
+                                                f"{p.line('cells')}")
+                now = time.perf_counter()
+                if p.done and now - drawn[0] >= STUDY_DRAW_S:
+                    drawn[0] = now
+                    self.panels.show_study(self._study_view(record, running=True))
+
+        with self.lock:
+            if cancel.is_set():
+                return None
+            self._study_partial = record
+            self.panels.show_study(self._study_view(record, running=True))
+            self.panels.show_study_progress(0.0, f"0/{record.cells} cells, starting…")
+        pool = self.engine_pool
+        out = jobs.run_study(s, cancel=cancel, progress=progress, on_row=on_row,
+                             call=jobs.call_here if pool is None else pool.call,
+                             workers=1 if pool is None else pool.processes)
+        record.complete, record.runs, record.wall_time_s = out.complete, out.runs, \
+            out.wall_time_s
+        return record
+
+    def _deliver_study(self, record: StudyRecord | None) -> None:
+        if record is None:
+            return
+        with self.lock:
+            self.study, self._study_partial = record, None
+            self.panels.show_study_progress(None)
+            self.panels.show_study(self._study_view())
+            metric = self.settings.study["metric"]
+            ratios = [r.get(f"benefit.{metric}") for r in record.rows]
+            helps = sum(v is not None and v < 1 - BENEFIT_TIE for v in ratios)
+            self.show_message(f"design study: {len(record.rows)} cells, {record.runs} runs in "
+                              f"{record.wall_time_s:.1f} s; the appendage helps in {helps} "
+                              f"({metric})")
+        if self._on_saved is not None:
+            self._on_saved(self)
+
+    def _study_finished(self, kind: str, cancelled: bool, idle: bool) -> None:
+        """After a study job: a cancel by the user (nothing newer pending) keeps the cells
+        the study finished, and the study says so; a newer study draws itself."""
+        if not cancelled or not idle or self._closed:
+            return
+        with self.lock:
+            partial, self._study_partial = self._study_partial, None
+            self.panels.show_study_progress(None)
+            if partial is not None and partial.rows:
+                partial.complete = False
+                self.study = partial
+                self.show_message(f"design study cancelled: {len(partial.rows)} of "
+                                  f"{partial.cells} cells kept")
+            else:
+                kept = " (the last study is kept)" if self.study is not None else ""
+                self.show_message(f"design study cancelled{kept}")
+            self.panels.show_study(self._study_view())
+
+    def _study_failed(self, kind: str, exc: BaseException) -> None:
+        if not isinstance(exc, (ConfigError, ImportError)):
+            print(f"[workbench] {self.name}: design study failed", file=sys.stderr)
+            traceback.print_exception(exc, file=sys.stderr)
+        with self.lock:
+            self._study_partial = None
+            self.panels.show_study_progress(None)
+            kept = " (the last design study is kept)" if self.study is not None else ""
+            self.show_message(describe_error(exc) + kept, level="error")
+            self.panels.show_study(self._study_view())
+
+    def load_study_cell(self, values: Mapping[str, Any]) -> bool:
+        """Load one cell of the kept study, {axis: value} of both axes, into the vehicle
+        view: the session's scenario becomes the cell's (the study's base with its values)
+        and compare is switched on, so the run flies it beside the very partner its ratio
+        was computed against (:func:`~.settings.comparison_scenario`)."""
+        with self.lock:
+            record = self.study
+            if record is None:
+                self.show_message("no design study yet: press Run design study",
+                                  level="error")
+                return False
+            try:
+                scenario = record.cell_scenario(values)
+            except ConfigError as exc:
+                self.show_message(describe_error(exc), level="error")
+                return False
+        where = ", ".join(axis_label(a, float(values[a])) for a in record.axes)
+
+        def mutate(s: Settings) -> None:
+            s.load_scenario(scenario)
+            s.compare = True
+        if not self.change(mutate, resync=True, notice=f"loaded design-study cell {where}"
+                           " with its conventional partner"):
+            return False
+        with self.lock:
+            self.show_message(f"loaded design-study cell {where}; running it and its "
+                              "partner…")
+            if self.view_mode != "vehicle":
+                self.set_view("vehicle")
+        return True
+
     # -- life cycle --------------------------------------------------------------------
     def wait_idle(self, timeout: float = 30.0) -> bool:
-        """Block until the worker has nothing pending or running (tests, bench)."""
-        return self.worker.wait_idle(timeout)
+        """Block until both workers have nothing pending or running (tests, bench)."""
+        deadline = time.monotonic() + timeout
+        return (self.worker.wait_idle(timeout)
+                and self.study_worker.wait_idle(max(deadline - time.monotonic(), 0.0))
+                and self.worker.wait_idle(max(deadline - time.monotonic(), 0.0)))
 
     def close(self) -> None:
-        """Stop the owner thread (the browser left); settings/results stay in the store."""
+        """Stop the owner threads (the browser left); settings/results stay in the store."""
+        self._closed = True
         self.worker.stop()
+        self.study_worker.stop()
 
 
 def _bounds_exceeded(main: engine.Result, partner: engine.Result | None) -> str:

@@ -22,7 +22,7 @@ import models
 from models import ConfigError, reject_unknown, whole_number
 from models.errors import did_you_mean
 
-from .. import defaults, engine, results
+from .. import defaults, engine, results, study
 from ..defaults import MPC_CONTROLLERS
 from ..scenario import CONTROLLERS, Scenario, partner_model, transfer
 
@@ -332,6 +332,437 @@ def has_appendage(model_name: str) -> bool:
     return bool(models.SPECS[model_name].appendage_states)
 
 
+def comparison_scenario(scenario: Mapping[str, Any]) -> dict[str, Any]:
+    """The comparison vehicle's scenario ("compare vehicles"): an appendage vehicle's
+    conventional partner exactly as a design study flies it (:func:`workbench.study.
+    partner_of`: :func:`transfer` without the appendage's own parameters, so a loaded
+    study cell's appendage mass does not become the bi-rotor's design mass, quirk E1);
+    a conventional vehicle's appendage counterpart by :func:`transfer`."""
+    model = scenario.get("model", "birotor_appendage")
+    if model in models.CONVENTIONAL_OF:
+        return study.partner_of(scenario)
+    return transfer(scenario, partner_model(model))
+
+
+# -- the design study ------------------------------------------------------------------------
+STUDY_AXES = study.DESIGN_AXES
+"""What a browser's design study varies, two at a time (:func:`workbench.study.design_study`)."""
+STUDY_RANGES: dict[str, FieldRange] = {
+    # Up to 2 kg the rotors still hover the appendage bi-rotor with a third of their thrust
+    # spare ((M + m) g = 34 N of 2 K_T ω_max² = 51 N); the engine takes up to 1e4.
+    "appendage mass": FieldRange(0.05, 2.0, "kg"),
+    # The rod of Table 4.1 is 0.15 m long, hanging 0.3 m (h) below the rotors' 0.5 m arms.
+    "appendage length": FieldRange(0.05, 0.5, "m"),
+    "torque limit": FieldRange(TAU_MAX.low, TAU_MAX.high, "N·m"),
+    # The initial-angle sliders' range of the body pitch (:func:`angle_range`).
+    "initial tilt": FieldRange(-60.0, 60.0, "deg"),
+}
+"""The values each axis takes in the browser (a study stays a comparison of flyable
+vehicles, not a probe of where the models break)."""
+STUDY_DEFAULT_VALUES: dict[str, list[float]] = {
+    "appendage mass": [0.25, 0.5, 0.75, 1.0], "appendage length": [0.1, 0.15, 0.2, 0.3],
+    "torque limit": [1.0, 2.0, 3.0, 5.0], "initial tilt": [5.0, 10.0, 20.0, 30.0]}
+MAX_STUDY_VALUES = 6
+"""Values per axis at most: 36 cells (plus their partners) stay a study of seconds."""
+STUDY_KEYS = ("axes", "values", "metric")
+DEFAULT_STUDY_METRIC = "x.settling_time"
+
+
+def study_metrics(model_name: str) -> tuple[str, ...]:
+    """The metrics a design study of ``model_name`` shows as a benefit ratio (ours /
+    partner's): settling time, overshoot and steady-state error of the positions and angles
+    both vehicles have, then the thrust summaries (:data:`workbench.study.BENEFIT_STEP`,
+    :data:`~workbench.study.BENEFIT_SUMMARY`); none for a vehicle without a partner."""
+    conv = models.CONVENTIONAL_OF.get(model_name)
+    if conv is None:
+        return ()
+    ours, theirs = models.SPECS[model_name], models.SPECS[conv]
+    shared = [n for n in theirs.state_names  # positions and angles, not their rates
+              if n in ours.state_names and (n in ("x", "y", "z") or n in theirs.angle_states)]
+    return (tuple(f"{n}.{m}" for m in study.BENEFIT_STEP for n in shared)
+            + tuple(f"summary.{k}" for k in study.BENEFIT_SUMMARY))
+
+
+ALL_STUDY_METRICS = tuple(dict.fromkeys(m for name in models.CONVENTIONAL_OF
+                                        for m in study_metrics(name)))
+
+
+def study_unit(axis: str) -> str:
+    return STUDY_RANGES[axis].unit
+
+
+def value_text(v: float) -> str:
+    """An axis value as the browser shows it: short, yet one text per value (12 digits)."""
+    return f"{v:.12g}"
+
+
+def check_study_axis(axis: Any) -> str:
+    """``axis`` if it is one of :data:`STUDY_AXES`, else ConfigError ``study.axes``."""
+    if not isinstance(axis, str) or axis not in STUDY_AXES:
+        raise ConfigError("study.axes", f"unknown design axis {str(axis)[:60]!r}"
+                          f"{did_you_mean(str(axis), STUDY_AXES)}; axes: "
+                          f"{', '.join(STUDY_AXES)}")
+    return axis
+
+
+def _study_values_message(axis: str) -> str:
+    rng = STUDY_RANGES[axis]
+    example = ", ".join(f"{v:g}" for v in STUDY_DEFAULT_VALUES[axis][:3])
+    return (f"give 1 to {MAX_STUDY_VALUES} different numbers in {rng.describe()}, "
+            f"e.g. {example}")
+
+
+def check_study_values(axis: str, values: Any) -> list[float]:
+    """The values of one axis, checked: 1 to :data:`MAX_STUDY_VALUES` different finite
+    numbers within :data:`STUDY_RANGES` (unit as the axis shows it: kg, m, N·m, deg).
+
+    Raises
+    ------
+    ConfigError
+        ``study.<axis>`` (e.g. ``study.appendage mass``) with the allowed range.
+    """
+    fld = f"study.{axis}"
+    rng = STUDY_RANGES[axis]
+    if not isinstance(values, (list, tuple)) or any(
+            isinstance(v, bool) or not isinstance(v, (int, float)) for v in values):
+        raise ConfigError(fld, f"must be a list of numbers: {_study_values_message(axis)}")
+    out = [float(v) for v in values]
+    if not 1 <= len(out) <= MAX_STUDY_VALUES:
+        raise ConfigError(fld, f"{len(out)} values: {_study_values_message(axis)}")
+    for v in out:
+        if not math.isfinite(v) or not rng.low <= v <= rng.high:
+            raise ConfigError(fld, f"{v:g} is outside the allowed range {rng.describe()}: "
+                              f"{_study_values_message(axis)}")
+    if len(set(out)) != len(out):
+        twice = next(v for v in out if out.count(v) > 1)
+        raise ConfigError(fld, f"{twice:g} is given twice: {_study_values_message(axis)}")
+    return out
+
+
+def parse_study_values(text: Any, axis: str) -> list[float]:
+    """An axis's values as its text box holds them ("0.25, 0.5, 1"), in the axis's unit.
+
+    Raises
+    ------
+    ConfigError
+        ``study.<axis>`` unless :func:`check_study_values` accepts them.
+    """
+    if not isinstance(text, str):
+        raise ConfigError(f"study.{axis}", f"must be text such as \"0.25, 0.5\": "
+                          f"{_study_values_message(axis)}")
+    try:
+        values = [float(v) for v in text.replace(";", ",").split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"study.{axis}", f"must be numbers separated by commas: "
+                          f"{_study_values_message(axis)}") from None
+    return check_study_values(axis, values)
+
+
+def default_study() -> dict[str, Any]:
+    """A new browser's design study: appendage mass × initial tilt, x settling time."""
+    return {"axes": ["appendage mass", "initial tilt"],
+            "values": copy.deepcopy(STUDY_DEFAULT_VALUES), "metric": DEFAULT_STUDY_METRIC}
+
+
+def check_study(data: Any, current: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Design-study options from a file (or the browser's storage), checked: ``axes`` two
+    different :data:`STUDY_AXES`, ``values`` {axis: 1…6 numbers within
+    :data:`STUDY_RANGES`} (axes it lacks keep ``current``'s), ``metric`` one of
+    :data:`ALL_STUDY_METRICS`. Unknown keys are errors.
+
+    Raises
+    ------
+    ConfigError
+        ``study``, ``study.axes``, ``study.values``, ``study.<axis>``, ``study.metric``.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError("study", "must be an object with keys " + ", ".join(STUDY_KEYS))
+    reject_unknown(data, STUDY_KEYS, "study.")
+    out: dict[str, Any] = {}
+    if "axes" in data:
+        axes = data["axes"]
+        if not isinstance(axes, list) or len(axes) != 2:
+            raise ConfigError("study.axes", f"must be two of {', '.join(STUDY_AXES)}, got "
+                              f"{str(axes)[:80]}")
+        axes = [check_study_axis(a) for a in axes]
+        if axes[0] == axes[1]:
+            raise ConfigError("study.axes", f"needs two different axes, got {axes[0]!r} twice")
+        out["axes"] = axes
+    if "values" in data:
+        values = data["values"]
+        if not isinstance(values, Mapping):
+            raise ConfigError("study.values", "must be an object {axis: [numbers]} with axes "
+                              + ", ".join(STUDY_AXES))
+        reject_unknown(values, STUDY_AXES, "study.values.", "axis")
+        out["values"] = {**copy.deepcopy(dict((current or {}).get("values", {}))),
+                         **{a: check_study_values(a, v) for a, v in values.items()}}
+    if "metric" in data:
+        out["metric"] = check_study_metric(data["metric"], ALL_STUDY_METRICS)
+    return out
+
+
+def check_study_metric(metric: Any, allowed: tuple[str, ...], model_name: str = "") -> str:
+    """``metric`` if it is in ``allowed``, else ConfigError ``study.metric``."""
+    if not isinstance(metric, str) or metric not in allowed:
+        of = f" of {model_name}" if model_name else ""
+        raise ConfigError("study.metric", f"{str(metric)[:60]!r} is not a design-study "
+                          f"metric{of}{did_you_mean(str(metric), allowed)}; metrics: "
+                          f"{', '.join(allowed)}")
+    return metric
+
+
+def _map_metric(metric: str, old_model: str, new_model: str) -> str:
+    """A study metric carried over to another vehicle: the body pitch's metric becomes the
+    new body pitch's (θ1 ↔ θ), one the new vehicle lacks the default."""
+    allowed = study_metrics(new_model)
+    if not allowed or metric in allowed:
+        return metric
+    state, _, what = metric.rpartition(".")
+    if state == BODY_ANGLE.get(old_model):
+        moved = f"{BODY_ANGLE[new_model]}.{what}"
+        if moved in allowed:
+            return moved
+    return DEFAULT_STUDY_METRIC
+
+
+def design_study(base: Mapping[str, Any], options: Mapping[str, Any]) -> study.Study:
+    """The :class:`workbench.study.Study` of a browser's design-study options over the
+    scenario ``base`` (its two axes, their values, with the conventional partner).
+
+    Raises
+    ------
+    ConfigError
+        ``study`` (a vehicle without a conventional partner), ``study.metric``, or
+        ``study.<axis>`` when a value makes a scenario the engine refuses (say which).
+    """
+    model = base.get("model", "birotor_appendage")
+    if not isinstance(model, str) or model not in models.CONVENTIONAL_OF:
+        raise ConfigError("study", f"a design study varies the appendage and compares with "
+                          f"the conventional vehicle; {str(model)[:40]} has no appendage: pick "
+                          f"{' or '.join(models.CONVENTIONAL_OF)} (Vehicle → model)")
+    check_study_metric(options["metric"], study_metrics(model), model)
+    axes = list(options["axes"])
+    grid = {a: list(options["values"][a]) for a in axes}
+    keys = {study.design_axis_key(a, model): a for a in axes}
+    try:
+        return study.design_study(copy.deepcopy(dict(base)), grid, metric=options["metric"],
+                                  name="design study")
+    except ConfigError as exc:  # grid."params.m": … → the axis the browser shows
+        for key, axis in keys.items():
+            if exc.field == f'grid."{key}"':
+                raise ConfigError(f"study.{axis}", exc.message) from None
+        if exc.field in ("grid", "study.partner"):  # a combination of values, or its partner
+            raise ConfigError("study", exc.message) from None
+        raise
+
+
+def axis_label(axis: str, value: float) -> str:
+    """``appendage mass = 0.25 kg``."""
+    return f"{axis} = {value_text(value)} {study_unit(axis)}"
+
+
+STUDY_ROW_KEEP = ("point", "status", "reason", "partner.status", "partner.reason")
+
+
+def slim_row(row: Mapping[str, Any], metrics: tuple[str, ...]) -> dict[str, Any]:
+    """What the browser keeps of a study row: its key, both statuses, and for each metric
+    ours, the partner's and the benefit (``m``, ``partner.m``, ``benefit.m``); a 36-cell
+    study stays tens of kB in an export."""
+    out = {k: row[k] for k in STUDY_ROW_KEEP if k in row}
+    for m in metrics:
+        for col in (m, f"partner.{m}", f"benefit.{m}"):
+            if col in row:
+                out[col] = row[col]
+    return out
+
+
+def _json_number(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    return v
+
+
+@dataclass
+class StudyRecord:
+    """A design study the session keeps: what it varied, over which scenario, its rows.
+
+    Attributes
+    ----------
+    axes : (str, str)
+        The heatmap's x and y axes (:data:`STUDY_AXES`).
+    values : dict
+        Axis → its values (kg, m, N·m or deg, as the axis shows them).
+    base : dict
+        The session's scenario the study varied (plain data, as the settings held it).
+    rows : list of dict
+        One per finished cell (:func:`slim_row` of :func:`workbench.study.make_row`):
+        ``point``, ``status``, ``partner.status``, ``<metric>``, ``partner.<metric>``,
+        ``benefit.<metric>`` (float, ``inf`` or None).
+    complete : bool
+        Every cell ran (False: cancelled, the finished cells kept).
+    runs : int
+        Engine runs (partners shared by several cells count once).
+    wall_time_s : float
+    study : workbench.study.Study
+        The study itself (grid keys, cells' scenarios), rebuilt from the rest on import.
+    """
+
+    axes: tuple[str, str]
+    values: dict[str, list[float]]
+    base: dict[str, Any]
+    rows: list[dict[str, Any]]
+    study: Any = field(repr=False, compare=False)
+    complete: bool = True
+    runs: int = 0
+    wall_time_s: float = 0.0
+
+    @property
+    def cells(self) -> int:
+        return len(self.values[self.axes[0]]) * len(self.values[self.axes[1]])
+
+    @property
+    def model(self) -> str:
+        return self.base.get("model", "birotor_appendage")
+
+    def keys(self) -> dict[str, str]:
+        """Axis → the scenario key it sets (``params.m`` …)."""
+        return {a: study.design_axis_key(a, self.model) for a in self.axes}
+
+    def cell_scenario(self, values: Mapping[str, Any]) -> dict[str, Any]:
+        """The scenario of one cell, {axis: value} of both axes: the base with the cell's
+        values, named for the plots' legend (runs as ``study.scenario`` of the cell).
+
+        Raises
+        ------
+        ConfigError
+            ``cell.<axis>`` for a value that is not one of the study's, or a missing axis.
+        """
+        reject_unknown(values, self.axes, "cell.", "axis")
+        data = copy.deepcopy(self.base)
+        for axis, key in self.keys().items():
+            if axis not in values:
+                raise ConfigError(f"cell.{axis}", "missing: a cell names a value of both axes")
+            v = values[axis]
+            match = [w for w in self.values[axis] if not isinstance(v, bool)
+                     and isinstance(v, (int, float)) and w == v]
+            if not match:
+                raise ConfigError(f"cell.{axis}", f"{str(v)[:40]} is not a value of this "
+                                  f"study; values: "
+                                  f"{', '.join(f'{w:g}' for w in self.values[axis])}")
+            table, _, name = key.rpartition(".")
+            data.setdefault(table, {})[name] = match[0]
+        data["name"] = "design study: " + ", ".join(axis_label(a, float(values[a]))
+                                                    for a in self.axes)
+        return data
+
+    def row(self, values: Mapping[str, Any]) -> dict[str, Any] | None:
+        """The row of the cell {axis: value} (None: not run, or not a cell)."""
+        try:  # the grid's keys are the axes' keys, in the axes' order (design_study)
+            key = self.study.point_key(tuple(values[a] for a in self.axes))
+        except (KeyError, TypeError):
+            return None
+        return next((r for r in self.rows if r.get("point") == key), None)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON data (an infinite ratio is the string ``"inf"``)."""
+        return {"axes": list(self.axes), "values": copy.deepcopy(self.values),
+                "base": copy.deepcopy(self.base),
+                "rows": [{k: _json_number(v) for k, v in r.items()} for r in self.rows],
+                "complete": self.complete, "runs": self.runs,
+                "wall_time_s": self.wall_time_s}
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "StudyRecord":
+        """A record from :meth:`to_dict` (an imported file), checked: the options as
+        :func:`check_study`, the base a scenario, every row a cell of the grid with
+        numbers, ``"inf"`` or null.
+
+        Raises
+        ------
+        ConfigError
+            Naming the field: ``study_result``, ``study_result.axes`` …,
+            ``study_result.rows[3].benefit.x.settling_time``.
+        """
+        fld = "study_result"
+        keys = ("axes", "values", "base", "rows", "complete", "runs", "wall_time_s")
+        if not isinstance(data, Mapping):
+            raise ConfigError(fld, "must be an object with keys " + ", ".join(keys))
+        reject_unknown(data, keys, f"{fld}.")
+        for key in ("axes", "values", "base", "rows"):
+            if key not in data:
+                raise ConfigError(f"{fld}.{key}", "missing")
+        try:
+            options = check_study({"axes": data["axes"], "values": data["values"]})
+        except ConfigError as exc:
+            raise ConfigError(f"{fld}.{exc.field.removeprefix('study.')}", exc.message) \
+                from None
+        axes = tuple(options["axes"])
+        values = {a: options["values"][a] for a in axes if a in options["values"]}
+        missing = [a for a in axes if a not in values]
+        if missing:
+            raise ConfigError(f"{fld}.values.{missing[0]}", "missing: the values of each axis")
+        if not isinstance(data["base"], Mapping):
+            raise ConfigError(f"{fld}.base", "must be a scenario object")
+        base = copy.deepcopy(dict(data["base"]))
+        model = base.get("model", "birotor_appendage")
+        metrics = study_metrics(model) if isinstance(model, str) else ()
+        try:
+            s = design_study(base, {"axes": axes, "values": values,
+                                    "metric": metrics[0] if metrics else ""})
+        except ConfigError as exc:
+            raise ConfigError(f"{fld}.{exc.field}", exc.message) from None
+        rows = _check_rows(data["rows"], s, fld)
+        complete = data.get("complete", len(rows) == len(s.points()))
+        if not isinstance(complete, bool):
+            raise ConfigError(f"{fld}.complete", f"must be true or false, got {complete!r}")
+        runs = whole_number(f"{fld}.runs", data.get("runs", 0), 0, 10 * study.MAX_POINTS)
+        wall = data.get("wall_time_s", 0.0)
+        if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not wall >= 0:
+            raise ConfigError(f"{fld}.wall_time_s", f"must be a number ≥ 0, got {wall!r}")
+        return cls(axes, values, base, rows, s, complete, runs, float(wall))
+
+
+def _check_rows(rows: Any, s: study.Study, fld: str) -> list[dict[str, Any]]:
+    """A study record's rows from a file: at most one per grid point, each value a
+    number, ``"inf"``/``"-inf"``, a string status/reason, or null."""
+    points = {s.point_key(p) for p in s.points()}
+    if not isinstance(rows, list) or len(rows) > len(points):
+        raise ConfigError(f"{fld}.rows", f"must be a list of at most {len(points)} rows (one "
+                          "per cell)")
+    out, seen = [], set()
+    for i, row in enumerate(rows):
+        where = f"{fld}.rows[{i}]"
+        if not isinstance(row, Mapping) or not isinstance(row.get("point"), str):
+            raise ConfigError(where, "must be an object with the cell's \"point\"")
+        if row["point"] not in points:
+            raise ConfigError(f"{where}.point", f"{row['point'][:60]!r} is not a cell of "
+                              "the study's axes")
+        if row["point"] in seen:
+            raise ConfigError(f"{where}.point", f"{row['point']} is given twice")
+        seen.add(row["point"])
+        clean: dict[str, Any] = {}
+        for key, v in row.items():
+            if not isinstance(key, str) or len(key) > 80:
+                raise ConfigError(where, f"column {str(key)[:40]!r} is not a study column")
+            if key in STUDY_ROW_KEEP:
+                if not (v is None or isinstance(v, str)) or (key == "status" and v is None):
+                    raise ConfigError(f"{where}.{key}", f"must be a string, got "
+                                      f"{str(v)[:40]!r}")
+                clean[key] = v if not isinstance(v, str) else v[:400]
+            elif v in ("inf", "-inf"):
+                clean[key] = math.inf if v == "inf" else -math.inf
+            elif v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)
+                               and math.isfinite(v)):
+                clean[key] = None if v is None else float(v)
+            else:
+                raise ConfigError(f"{where}.{key}", f"must be a number, \"inf\" or null, "
+                                  f"got {str(v)[:40]!r}")
+        if "status" not in clean:
+            raise ConfigError(f"{where}.status", "missing")
+        out.append(clean)
+    return out
+
+
 @dataclass
 class Settings:
     """One browser's settings.
@@ -351,6 +782,9 @@ class Settings:
         ``map`` (planar or 3-D), ``model`` (None: the map's default vehicle, see
         :data:`PLANNER_VEHICLES`), ``seed``, ``start``/``goal`` (None: the map's; [x, z] or
         [x, y, z] m), ``runs``, ``angles_deg``.
+    study : dict
+        The design study's options: ``axes`` (x, y: two of :data:`STUDY_AXES`),
+        ``values`` {axis: values}, ``metric`` (one of :func:`study_metrics`).
     """
 
     scenario: dict[str, Any] = field(default_factory=default_scenario)
@@ -360,6 +794,7 @@ class Settings:
     planner: dict[str, Any] = field(default_factory=lambda: {
         "map": "thesis", "model": None, "seed": 0, "start": None, "goal": None, "runs": 2,
         "angles_deg": [0.0, 30.0, 60.0]})
+    study: dict[str, Any] = field(default_factory=default_study)
 
     # -- reading ---------------------------------------------------------------------
     @property
@@ -427,14 +862,20 @@ class Settings:
         return copy.deepcopy(self.scenario)
 
     def partner_scenario(self) -> dict[str, Any]:
-        """The same scenario and weights on the comparison vehicle."""
-        return transfer(self.scenario, partner_model(self.model))
+        """The same scenario and weights on the comparison vehicle
+        (:func:`comparison_scenario`)."""
+        return comparison_scenario(self.scenario)
+
+    def study_grid(self) -> dict[str, list[float]]:
+        """The design study's two axes (x first) with their values."""
+        return {a: list(self.study["values"][a]) for a in self.study["axes"]}
 
     # -- writing (each returns a warning to show, or None) -----------------------------
     def set_model(self, model_name: str) -> str | None:
         if model_name not in models.NAMES:
             raise ConfigError("model", f"{model_name!r} is not one of {', '.join(models.NAMES)}")
         if model_name != self.model:
+            self.study["metric"] = _map_metric(self.study["metric"], self.model, model_name)
             self.scenario = transfer(self.scenario, model_name)
             self.reset_weights()  # weights mean something else on another vehicle
             body = BODY_ANGLE[model_name]
@@ -572,6 +1013,44 @@ class Settings:
         self.planner = p
         return "; ".join(warnings) or None
 
+    def set_study_axis(self, index: int, axis: Any) -> str | None:
+        """The design study's x (``index`` 0) or y (1) axis; choosing the other axis's
+        swaps the two (the axes always differ).
+
+        Raises
+        ------
+        ConfigError
+            ``study.axes`` for a name not in :data:`STUDY_AXES`.
+        """
+        axis = check_study_axis(axis)
+        axes = list(self.study["axes"])
+        if axes[1 - index] == axis:
+            axes[1 - index] = axes[index]
+        axes[index] = axis
+        self.study = {**self.study, "axes": axes}
+        return None
+
+    def set_study_values(self, axis: Any, text: Any) -> str | None:
+        """One axis's values from its text box (:func:`parse_study_values`).
+
+        Raises
+        ------
+        ConfigError
+            ``study.<axis>`` with the allowed range; the settings are unchanged.
+        """
+        axis = check_study_axis(axis)
+        values = parse_study_values(text, axis)
+        self.study = {**self.study, "values": {**self.study["values"], axis: values}}
+        return None
+
+    def set_study_metric(self, metric: Any) -> str | None:
+        """The metric the heatmap shows (one of :func:`study_metrics` of this vehicle;
+        any design-study metric for a vehicle without a partner, which cannot run one)."""
+        allowed = study_metrics(self.model) or ALL_STUDY_METRICS
+        self.study = {**self.study, "metric": check_study_metric(metric, allowed,
+                                                                 self.model)}
+        return None
+
     def clear_value(self, key: str) -> None:
         """Remove a dotted scenario key (and its table, once empty)."""
         table, _, name = key.rpartition(".")
@@ -594,7 +1073,7 @@ class Settings:
         return {"scenario": self.scenario_copy(), "view": {"compare": self.compare,
                                                             "signals": self.signals,
                                                             "speed": self.speed},
-                "planner": copy.deepcopy(self.planner)}
+                "planner": copy.deepcopy(self.planner), "study": copy.deepcopy(self.study)}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Settings":
@@ -618,6 +1097,8 @@ class Settings:
             out.compare, out.signals, out.speed = _check_view(data.get("view", {}), out.model)
             if "planner" in data:
                 out.planner.update(check_planner(data["planner"], out.planner))
+            if "study" in data:
+                out.study.update(check_study(data["study"], out.study))
         return out
 
 
