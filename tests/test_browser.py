@@ -184,3 +184,63 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
         server.stop()
     assert not errors, errors
     assert shot.exists() and shot.stat().st_size > 10_000
+
+
+HEATMAP = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
+    .flatMap(gd => (gd.data || []).filter(d => d.type === 'heatmap'))
+    .map(d => JSON.stringify(d.text)).join('|')"""
+
+
+def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
+    """Design study tab → Run: the study runs in the server's engine workers, the page
+    draws the benefit heatmap (4 × 4 cells); the cell picker → Load this case: the cell
+    flies beside its partner (compare on), without a script error."""
+    sync_playwright = _require_browser()
+
+    from workbench.server import start
+
+    server, app = start(host="127.0.0.1", port=0, engine_processes=1)  # as `serve` does
+    url = f"http://127.0.0.1:{server.get_port()}/"
+    OUT.mkdir(exist_ok=True)
+    shot = OUT / f"browser-study-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
+    errors: list[str] = []
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            try:
+                page = browser.new_page(viewport={"width": 1100, "height": 900})
+                page.set_default_timeout(TIMEOUT_MS)
+                page.on("pageerror", lambda exc: errors.append(str(exc)))
+                page.goto(url)
+                _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
+                (session,) = app.live_sessions()
+                _wait_until(lambda: session.runs_done, 60, "the first run")
+                page.get_by_role("tab", name="Design study").click()
+                remote = app.engine_pool.remote_runs
+                page.get_by_role("button", name="Run design study").click()
+                _wait_until(lambda: session.study is not None and session.study.complete, 60,
+                            "the design study")
+                assert len(session.study.rows) == 16, session.message
+                assert app.engine_pool.remote_runs >= remote + session.study.runs
+                page.wait_for_function(f"() => ({HEATMAP})().split('0.9').length > 16",
+                                       timeout=TIMEOUT_MS)  # 16 ratios near 1 drawn
+                page.locator("xpath=//label[normalize-space(text())="
+                             "'cell: appendage mass (kg)']/ancestor::div[contains(@class,"
+                             "'mantine-Flex-root')][1]//input").first.click()
+                page.get_by_role("option", name="0.5", exact=True).click()
+                _wait_until(lambda: session.panels.study_pick[0].value == "0.5", 30,
+                            "the picked cell")
+                page.get_by_role("button", name="Load this case (with its partner)").click()
+                _wait_until(lambda: session.partner is not None
+                            and session.result.scenario.params == {"m": 0.5}, 60,
+                            "the cell and its partner")
+                assert session.settings.compare
+                page.wait_for_timeout(1000)
+                page.screenshot(path=str(shot))
+            finally:
+                browser.close()
+    finally:
+        app.stop()
+        server.stop()
+    assert not errors, errors
+    assert shot.exists() and shot.stat().st_size > 10_000

@@ -11,6 +11,7 @@ from types import SimpleNamespace
 from typing import Any, Sequence
 
 import numpy as np
+import plotly.colors as pcolors
 import plotly.graph_objects as go
 import plotly.io as pio
 
@@ -222,7 +223,14 @@ def planner_markdown(ps: Any) -> str:
 
 # -- the design study ----------------------------------------------------------------------
 RATIO_CLIP = 2.0
-"""Colours of the benefit heatmap span [0, 2] (white at 1); a cell's text is its true ratio."""
+"""Colours of the benefit heatmap span at most [0, 2] (white at 1); a cell's text is its
+true ratio."""
+RATIO_SPAN_MIN = 0.05
+"""The colours span at least 1 ± this: a study whose ratios all lie within 3 % of 1 is
+pale, not painted as if the appendage changed everything."""
+BENEFIT_COLORS = [[i / 10, c] for i, c in enumerate(reversed(pcolors.diverging.RdBu))]
+"""Blue (< 1: the appendage helps) – white (1) – red (> 1), written out: the browser's
+plotly.js knows no "RdBu_r" (plotly.py resolves that name only for validated figures)."""
 
 
 class StudyPlot:
@@ -272,18 +280,23 @@ def _ratio_text(v: float | None, status: str | None, running: bool) -> str:
 def study_figure(view: Any, data: dict, picked: tuple[int, int] | None = None) -> dict:
     """The heatmap of ``data`` (:func:`workbench.study.heatmap_data` of ``view``) as plotly
     data: x and y are the study's axes (categories: the values as given), z the benefit
-    ratio ours / partner's clipped to [0, :data:`RATIO_CLIP`] (blue < 1: the appendage
-    helps), each cell's text its ratio or status."""
+    ratio ours / partner's clipped to [0, :data:`RATIO_CLIP`] and coloured on a span
+    symmetric about 1 (blue < 1: the appendage helps; white: a tie), each cell's text its
+    ratio or status."""
     rec = view.record
     xa, ya = rec.axes
     ux, uy = study_unit(xa), study_unit(ya)
     z = [[None if v is None else min(v, RATIO_CLIP) for v in line] for line in data["z"]]
+    # Symmetric about 1, as wide as the farthest ratio: white stays "a tie", and ratios
+    # of 0.97 are still told from 1.0 by colour (the colour bar shows the span).
+    span = max([abs(v - 1.0) for line in z for v in line if v is not None]
+               + [RATIO_SPAN_MIN])
     text = [[_ratio_text(v, st, view.running) for v, st in zip(line, sts)]
             for line, sts in zip(data["z"], data["status"])]
     trace = {"type": "heatmap", "x": [value_text(v) for v in data["x"]],
              "y": [value_text(v) for v in data["y"]], "z": z, "text": text,
-             "texttemplate": "%{text}", "zmin": 0.0, "zmax": RATIO_CLIP,
-             "colorscale": "RdBu_r", "xgap": 2, "ygap": 2,
+             "texttemplate": "%{text}", "zmin": 1.0 - span, "zmax": 1.0 + span,
+             "colorscale": BENEFIT_COLORS, "xgap": 2, "ygap": 2,
              "hovertemplate": f"{xa} = %{{x}} {ux}<br>{ya} = %{{y}} {uy}<br>ours / partner's "
                               "= %{text}<extra></extra>",
              "colorbar": {"title": {"text": "ours / partner's"}, "thickness": 12}}
