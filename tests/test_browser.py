@@ -59,6 +59,39 @@ METRICS = """() => Array.from(document.querySelectorAll('table'))
     .filter(t => t.textContent.includes('overshoot')).map(t => t.textContent).join('|')"""
 
 
+PLOTLY_LOG = """(() => { let P; window.__plotlyLog = [];
+  Object.defineProperty(window, 'Plotly', { configurable: true, get() { return P; },
+    set(v) { P = v; for (const name of ['purge', 'react', 'newPlot']) { const f = v[name];
+      v[name] = function (gd, ...a) {
+        window.__plotlyLog.push([performance.now() | 0, name, !!(gd && gd.isConnected),
+                                 (a[1] && a[1].height) | 0, (a[0] || []).length]);
+        return f.call(this, gd, ...a); }; } } }); })()"""
+"""Installed before the page loads: a log of plotly.js calls (time ms, call, node attached,
+height, traces), printed when a test finds a script error."""
+
+
+def _plotly_log(page) -> list:
+    try:
+        return page.evaluate("() => window.__plotlyLog")
+    except Exception as exc:  # the page is gone; the error list still speaks
+        return [repr(exc)]
+
+
+UPSTREAM_PURGE_RACE = "reading '_redrawFromAutoMarginCount'"
+"""viser's client draws a plot (Plotly.react) while the page is still laying out its docked
+panels, then remounts the panel and purges the old node; plotly.js's draw of that node is
+still pending and throws this on the detached node. The remounted plot draws normally."""
+
+
+def script_errors(errors: list[str], log: list) -> list[str]:
+    """The page errors, less the upstream purge race — and that only when the plotly log
+    shows it: a detached node purged, and a later draw of the full figure (height > 0)."""
+    purged = [i for i, e in enumerate(log) if e[1] == "purge" and e[2] is False]
+    redrawn = bool(purged) and any(e[1] == "react" and e[2] and e[3] > 0
+                                   for e in log[purged[0]:])
+    return [e for e in errors if not (redrawn and UPSTREAM_PURGE_RACE in e)]
+
+
 def _wait_until(predicate, timeout_s: float, what: str) -> None:
     deadline = time.monotonic() + timeout_s
     while not predicate():
@@ -157,6 +190,7 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
                 page = browser.new_page(viewport={"width": 1100, "height": 720})
                 page.set_default_timeout(TIMEOUT_MS)
                 page.on("pageerror", lambda exc: errors.append(str(exc)))
+                page.add_init_script(PLOTLY_LOG)
                 page.goto(url)
                 _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
                 (session,) = app.live_sessions()
@@ -177,12 +211,13 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
                 assert session.planner.flight["model"] == "quadrotor_appendage"
                 page.wait_for_timeout(2000)  # a few frames of playback
                 page.screenshot(path=str(shot))
+                log = _plotly_log(page)
             finally:
                 browser.close()
     finally:
         app.stop()
         server.stop()
-    assert not errors, errors
+    assert not script_errors(errors, log), (errors, log)
     assert shot.exists() and shot.stat().st_size > 10_000
 
 
@@ -211,6 +246,7 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
                 page = browser.new_page(viewport={"width": 1100, "height": 900})
                 page.set_default_timeout(TIMEOUT_MS)
                 page.on("pageerror", lambda exc: errors.append(str(exc)))
+                page.add_init_script(PLOTLY_LOG)
                 page.goto(url)
                 _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
                 (session,) = app.live_sessions()
@@ -237,10 +273,21 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
                 assert session.settings.compare
                 page.wait_for_timeout(1000)
                 page.screenshot(path=str(shot))
+                log = _plotly_log(page)
             finally:
                 browser.close()
     finally:
         app.stop()
         server.stop()
-    assert not errors, errors
+    assert not script_errors(errors, log), (errors, log)
     assert shot.exists() and shot.stat().st_size > 10_000
+
+
+def test_only_the_logged_upstream_purge_race_is_forgiven():
+    race = "TypeError: Cannot read properties of undefined (reading '_redrawFromAutoMarginCount')"
+    other = "TypeError: x is undefined"
+    raced = [[10, "react", True, 0, 7], [300, "purge", False, 0, 0], [305, "react", True, 601, 7]]
+    assert script_errors([race, other], raced) == [other]
+    assert script_errors([race], [[10, "react", True, 0, 7]]) == [race]  # no purge logged
+    never_redrawn = raced[:2] + [[305, "react", True, 0, 7]]
+    assert script_errors([race], never_redrawn) == [race]
