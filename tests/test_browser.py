@@ -10,10 +10,12 @@ and fails when ``CI`` is set.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import time
 from pathlib import Path
+from typing import Any, Iterator
 
 import pytest
 
@@ -170,47 +172,34 @@ def test_slider_change_in_the_browser_brings_a_new_result():
     assert shot.exists() and shot.stat().st_size > 10_000
 
 
-def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
-    """Planner folder → map dropdown → wall_window: the session plans on the 3-D map, the
-    [x, y, z] start/goal boxes appear, Run plan flies the quadrotor, and the page draws the
-    batched node mesh, screen-width lines and the vehicle without a script error."""
+@contextlib.contextmanager
+def _one_page(kind: str, *, height: int, **serve: Any) -> Iterator[tuple[Any, Any, Any, Path]]:
+    """A server (``serve``: :func:`workbench.server.start`'s options), headless Chromium and
+    one page on it, logging plotly.js calls; yields (app, the page's session, page, the
+    screenshot's path). Afterwards the page's script errors (less the logged upstream race)
+    fail the test, and so does a missing screenshot."""
     sync_playwright = _require_browser()
 
     from workbench.server import start
 
-    server, app = start(host="127.0.0.1", port=0)
+    server, app = start(host="127.0.0.1", port=0, **serve)
     url = f"http://127.0.0.1:{server.get_port()}/"
     OUT.mkdir(exist_ok=True)
-    shot = OUT / f"browser-3d-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
+    shot = OUT / f"browser-{kind}-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
     errors: list[str] = []
+    log: list = []
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
             try:
-                page = browser.new_page(viewport={"width": 1100, "height": 720})
+                page = browser.new_page(viewport={"width": 1100, "height": height})
                 page.set_default_timeout(TIMEOUT_MS)
                 page.on("pageerror", lambda exc: errors.append(str(exc)))
                 page.add_init_script(PLOTLY_LOG)
                 page.goto(url)
                 _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
                 (session,) = app.live_sessions()
-                _wait_until(lambda: session.runs_done and session.planner.plan is not None,
-                            60, "the first run and graph")
-                # the folder's title (not the scene button or the results tab)
-                page.locator("xpath=//div[contains(@class,'mantine-Paper-root')]"
-                             "[normalize-space(text())='Planner']").first.click()
-                page.locator("xpath=//label[normalize-space(text())='map']"
-                             "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
-                             "//input").first.click()
-                page.get_by_role("option", name="wall_window").click()
-                _wait_until(lambda: session.planner.omap.dim == 3, 30, "the 3-D map's graph")
-                page.locator("xpath=//label[normalize-space(text())='start (x, y, z)']"
-                             ).wait_for(state="visible")
-                page.get_by_role("button", name="Run plan (A-MPC flight)").click()
-                _wait_until(lambda: session.planner.flight is not None, 60, "the flight")
-                assert session.planner.flight["model"] == "quadrotor_appendage"
-                page.wait_for_timeout(2000)  # a few frames of playback
-                page.screenshot(path=str(shot))
+                yield app, session, page, shot
                 log = _plotly_log(page)
             finally:
                 browser.close()
@@ -219,6 +208,30 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
         server.stop()
     assert not script_errors(errors, log), (errors, log)
     assert shot.exists() and shot.stat().st_size > 10_000
+
+
+def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
+    """Planner folder → map dropdown → wall_window: the session plans on the 3-D map, the
+    [x, y, z] start/goal boxes appear, Run plan flies the quadrotor, and the page draws the
+    batched node mesh, screen-width lines and the vehicle without a script error."""
+    with _one_page("3d", height=720) as (app, session, page, shot):
+        _wait_until(lambda: session.runs_done and session.planner.plan is not None,
+                    60, "the first run and graph")
+        # the folder's title (not the scene button or the results tab)
+        page.locator("xpath=//div[contains(@class,'mantine-Paper-root')]"
+                     "[normalize-space(text())='Planner']").first.click()
+        page.locator("xpath=//label[normalize-space(text())='map']"
+                     "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                     "//input").first.click()
+        page.get_by_role("option", name="wall_window").click()
+        _wait_until(lambda: session.planner.omap.dim == 3, 30, "the 3-D map's graph")
+        page.locator("xpath=//label[normalize-space(text())='start (x, y, z)']"
+                     ).wait_for(state="visible")
+        page.get_by_role("button", name="Run plan (A-MPC flight)").click()
+        _wait_until(lambda: session.planner.flight is not None, 60, "the flight")
+        assert session.planner.flight["model"] == "quadrotor_appendage"
+        page.wait_for_timeout(2000)  # a few frames of playback
+        page.screenshot(path=str(shot))
 
 
 HEATMAP = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
@@ -230,57 +243,31 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
     """Design study tab → Run: the study runs in the server's engine workers, the page
     draws the benefit heatmap (4 × 4 cells); the cell picker → Load this case: the cell
     flies beside its partner (compare on), without a script error."""
-    sync_playwright = _require_browser()
-
-    from workbench.server import start
-
-    server, app = start(host="127.0.0.1", port=0, engine_processes=1)  # as `serve` does
-    url = f"http://127.0.0.1:{server.get_port()}/"
-    OUT.mkdir(exist_ok=True)
-    shot = OUT / f"browser-study-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
-    errors: list[str] = []
-    try:
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-            try:
-                page = browser.new_page(viewport={"width": 1100, "height": 900})
-                page.set_default_timeout(TIMEOUT_MS)
-                page.on("pageerror", lambda exc: errors.append(str(exc)))
-                page.add_init_script(PLOTLY_LOG)
-                page.goto(url)
-                _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
-                (session,) = app.live_sessions()
-                _wait_until(lambda: session.runs_done, 60, "the first run")
-                page.get_by_role("tab", name="Design study").click()
-                remote = app.engine_pool.remote_runs
-                page.get_by_role("button", name="Run design study").click()
-                _wait_until(lambda: session.study is not None and session.study.complete, 60,
-                            "the design study")
-                assert len(session.study.rows) == 16, session.message
-                assert app.engine_pool.remote_runs >= remote + session.study.runs
-                page.wait_for_function(f"() => ({HEATMAP})().split('0.9').length > 16",
-                                       timeout=TIMEOUT_MS)  # 16 ratios near 1 drawn
-                page.locator("xpath=//label[normalize-space(text())="
-                             "'cell: appendage mass (kg)']/ancestor::div[contains(@class,"
-                             "'mantine-Flex-root')][1]//input").first.click()
-                page.get_by_role("option", name="0.5", exact=True).click()
-                _wait_until(lambda: session.panels.study_pick[0].value == "0.5", 30,
-                            "the picked cell")
-                page.get_by_role("button", name="Load this case (with its partner)").click()
-                _wait_until(lambda: session.partner is not None
-                            and session.result.scenario.params == {"m": 0.5}, 60,
-                            "the cell and its partner")
-                assert session.settings.compare
-                page.wait_for_timeout(1000)
-                page.screenshot(path=str(shot))
-                log = _plotly_log(page)
-            finally:
-                browser.close()
-    finally:
-        app.stop()
-        server.stop()
-    assert not script_errors(errors, log), (errors, log)
-    assert shot.exists() and shot.stat().st_size > 10_000
+    # engine_processes=1: in worker processes, as `serve` runs it
+    with _one_page("study", height=900, engine_processes=1) as (app, session, page, shot):
+        _wait_until(lambda: session.runs_done, 60, "the first run")
+        page.get_by_role("tab", name="Design study").click()
+        remote = app.engine_pool.remote_runs
+        page.get_by_role("button", name="Run design study").click()
+        _wait_until(lambda: session.study is not None and session.study.complete, 60,
+                    "the design study")
+        assert len(session.study.rows) == 16, session.message
+        assert app.engine_pool.remote_runs >= remote + session.study.runs
+        page.wait_for_function(f"() => ({HEATMAP})().split('0.9').length > 16",
+                               timeout=TIMEOUT_MS)  # 16 ratios near 1 drawn
+        page.locator("xpath=//label[normalize-space(text())="
+                     "'cell: appendage mass (kg)']/ancestor::div[contains(@class,"
+                     "'mantine-Flex-root')][1]//input").first.click()
+        page.get_by_role("option", name="0.5", exact=True).click()
+        _wait_until(lambda: session.panels.study_pick[0].value == "0.5", 30,
+                    "the picked cell")
+        page.get_by_role("button", name="Load this case (with its partner)").click()
+        _wait_until(lambda: session.partner is not None
+                    and session.result.scenario.params == {"m": 0.5}, 60,
+                    "the cell and its partner")
+        assert session.settings.compare
+        page.wait_for_timeout(1000)
+        page.screenshot(path=str(shot))
 
 
 def test_only_the_logged_upstream_purge_race_is_forgiven():
