@@ -107,9 +107,10 @@ def test_bench_json_lqr_keys():
     assert "== lqr" in p.stderr  # the log goes to stderr, stdout is the JSON alone
 
 
-def _serve_output(*args: str, wait_for: tuple[str, ...]) -> tuple[str, str]:
+def _serve_output(*args: str, wait_for: tuple[str, ...]) -> tuple[str, str, int]:
     """Start ``workbench serve`` in a subprocess, read until every ``wait_for`` text has
-    shown (on either stream), stop it."""
+    shown (on either stream), stop it with SIGTERM as a service manager would; its stdout,
+    stderr (both to the end) and exit status."""
     import selectors
     import time
 
@@ -131,8 +132,8 @@ def _serve_output(*args: str, wait_for: tuple[str, ...]) -> tuple[str, str]:
                 linger = time.monotonic() + 1.0
     finally:
         proc.terminate()
-        proc.wait(timeout=30)
-    return out["stdout"], out["stderr"]
+        rest = proc.communicate(timeout=30)
+    return out["stdout"] + rest[0], out["stderr"] + rest[1], proc.returncode
 
 
 def test_serve_says_clearly_when_it_is_reachable_from_other_machines():
@@ -141,13 +142,15 @@ def test_serve_says_clearly_when_it_is_reachable_from_other_machines():
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("example.org")
     assert "ssh -L 8080:127.0.0.1:8080" in exposure_warning("0.0.0.0", 8080)
-    stdout, stderr = _serve_output("--host", "0.0.0.0", "--port", "0",
-                                   wait_for=("Ctrl-C stops", "ssh -L"))
+    stdout, stderr, _ = _serve_output("--host", "0.0.0.0", "--port", "0",
+                                      wait_for=("Ctrl-C stops", "ssh -L"))
     assert "other machines can connect" in stdout
     assert "WARNING: the workbench is bound to 0.0.0.0" in stderr and "ssh -L" in stderr
-    stdout, stderr = _serve_output("--port", "0", wait_for=("Ctrl-C stops",))
+    stdout, stderr, status = _serve_output("--port", "0", wait_for=("Ctrl-C stops",))
     assert "bound to 127.0.0.1: only this machine can connect" in stdout
     assert "WARNING" not in stderr
+    # SIGTERM stops it as cleanly as Ctrl-C: engine workers shut down, nothing leaked
+    assert status == 0 and "leaked" not in stderr and "Traceback" not in stderr, stderr
 
 
 def test_run_takes_a_shipped_scenario_by_name(tmp_path):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import os
+import signal
 import sys
 import time
 from typing import Any
@@ -102,6 +103,14 @@ def exposure_warning(host: str, port: int) -> str:
             f"ssh -L {port}:127.0.0.1:{port} <this host>")
 
 
+class _Stopped(Exception):
+    """SIGTERM arrived."""
+
+
+def _stop_on_signal(signum: int, frame: Any) -> None:
+    raise _Stopped()
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     server, app = start(host=args.host, port=args.port,
                         engine_processes=engine_processes(args.engine_processes))
@@ -115,10 +124,13 @@ def _cmd_serve(args: argparse.Namespace) -> int:
           "Ctrl-C stops)", flush=True)
     if not local:
         print(exposure_warning(args.host, port), file=sys.stderr, flush=True)
+    # SIGTERM (a service manager, `kill`) stops as cleanly as Ctrl-C: the sessions end and
+    # the engine's worker processes are shut down, not left to the resource tracker.
+    signal.signal(signal.SIGTERM, _stop_on_signal)
     try:
         while True:
             time.sleep(3600)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Stopped):
         pass
     finally:
         app.stop()
