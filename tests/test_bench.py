@@ -135,3 +135,14 @@ def test_memory_is_read_for_the_server_and_its_workers():
                 os.kill(pid, signal.SIGTERM)
         proc.kill()
         proc.wait(10)
+
+
+def test_the_fuzz_group_finds_the_fuzz_tests_of_this_checkout():
+    from pathlib import Path
+
+    from workbench.bench import fuzz
+
+    here = Path(__file__).resolve().parents[1]
+    assert fuzz.ROOT == here
+    for name in fuzz.TESTS:
+        assert (fuzz.ROOT / name).is_file(), name
