@@ -236,7 +236,9 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
 
 HEATMAP = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
     .flatMap(gd => (gd.data || []).filter(d => d.type === 'heatmap'))
-    .map(d => JSON.stringify(d.text)).join('|')"""
+    .flatMap(d => Array.from(d.text || []).flat())
+    .filter(t => /^([0-9]+[.][0-9]+|∞)$/.test(String(t))).length"""
+"""How many heatmap cells the page shows a ratio in."""
 
 
 def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
@@ -253,8 +255,7 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
                     "the design study")
         assert len(session.study.rows) == 16, session.message
         assert app.engine_pool.remote_runs >= remote + session.study.runs
-        page.wait_for_function(f"() => ({HEATMAP})().split('0.9').length > 16",
-                               timeout=TIMEOUT_MS)  # 16 ratios near 1 drawn
+        page.wait_for_function(f"() => ({HEATMAP})() === 16", timeout=TIMEOUT_MS)
         page.locator("xpath=//label[normalize-space(text())="
                      "'cell: appendage mass (kg)']/ancestor::div[contains(@class,"
                      "'mantine-Flex-root')][1]//input").first.click()

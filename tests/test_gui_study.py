@@ -160,7 +160,11 @@ def test_loading_a_cell_flies_it_beside_its_partner(session):
     record = _run(session)
     p = session.panels
     assert [h.options for h in p.study_pick] == [("0.25", "1"), ("5", "30")]
-    p.study_pick[0].value, p.study_pick[1].value = "1", "30"
+    p.study_pick[0].value, p.study_pick[1].value = "1", "5"  # off the diagonal: x → column
+    shapes = p.study_plot.figure.to_dict()["layout"]["shapes"]
+    assert [(s["x0"], s["y0"]) for s in shapes] == [(0.5, -0.5)]
+    assert "appendage mass = 1 kg, initial tilt = 5 deg" in p.cell_md.content
+    p.study_pick[1].value = "30"
     assert "appendage mass = 1 kg, initial tilt = 30 deg" in p.cell_md.content
     shapes = p.study_plot.figure.to_dict()["layout"]["shapes"]
     assert [(s["x0"], s["y0"]) for s in shapes] == [(0.5, 0.5)]  # the picked cell outlined
@@ -290,6 +294,32 @@ def test_study_settings_and_result_round_trip_through_export_and_import(server, 
             assert other.settings.to_dict() == keep
     finally:
         other.close()
+
+
+def test_a_running_study_neither_loads_its_cells_nor_outlives_an_import(server, session,
+                                                                       tmp_path, monkeypatch):
+    _choose_2x2(session, masses="0.25, 0.5")
+    imported = _run(session)
+    text = session.export_json()
+
+    seen: list[bool] = []
+    entered = threading.Event()
+    monkeypatch.setattr(batch, "run_scenario", _blocking_at(30.0, seen, entered))
+    _choose_2x2(session, masses="0.75, 1")
+    session.panels.study_run.value = True  # a second study, held in flight at tilt 30
+    assert entered.wait(30)
+    _wait(lambda: session._study_partial is not None, "the running study")
+    # the picker names the running study's cells: loading one is refused, not misread
+    assert not session.load_study_cell({MASS: 0.75, TILT: 5.0})
+    assert session.message.startswith("a design study is running"), session.message
+    # importing a study stops the running one, and the imported study stays
+    assert session.import_text(text, filename="study.json"), session.message
+    assert session.wait_idle(60)
+    _wait(lambda: seen, "the run in flight to end")
+    assert seen == [True], "the import did not cancel the running study"
+    assert session.study.rows == imported.rows and session.study.complete
+    assert session.study.values[MASS] == [0.25, 0.5]
+    assert session.panels.study_plot.data["x"] == [0.25, 0.5]
 
 
 def test_study_checks_refuse_what_a_file_may_hold():

@@ -361,6 +361,44 @@ def test_a_design_study_runs_with_progress_and_cancel_and_gives_cells(tmp_path):
     assert err.value.field == "cell.params.m"
 
 
+def test_a_run_the_cancel_stopped_is_no_row_and_resume_runs_it(tmp_path, monkeypatch):
+    """The cancel reaches the last cell's own run in flight (the engine then returns
+    ``cancelled``): that point gets no row (no fake benefit of ∞), the study is incomplete,
+    and ``--resume`` flies it."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from workbench import batch
+
+    scenario = {"model": "birotor_appendage", "controller": "lqr", "duration": 2.0,
+                "initial": {"theta1": 5.0}, "reference": {"x": 1.0}}
+    study = st.design_study(scenario, {"appendage mass": [0.5, 0.75],
+                                       "initial tilt": [5, 10]})
+    cancel, real = threading.Event(), batch.run_scenario
+
+    def job(data, *, cancel_=None, **kw):
+        if data["model"] == "birotor_appendage" and data.get("params", {}).get("m") == 0.75 \
+                and data["initial"]["theta1"] == 10.0:
+            time.sleep(0.3)  # the runner waits on this run alone by now
+            cancel.set()  # the user cancels while this run flies; the engine stops it
+            return {"status": "cancelled", "reason": "cancelled", "metrics": {},
+                    "summary": {}}
+        return real(data)
+
+    monkeypatch.setattr(batch, "run_scenario", job)
+    out = tmp_path / "study"
+    with ThreadPoolExecutor(1) as pool:
+        result = st.run_study(study, out=out, pool=pool, cancel=cancel)
+    # rows: what finished before the cancel (a run that ended after it is dropped too)
+    assert not result.complete and 1 <= len(result.rows) < 4
+    assert "[0.75,10.0]" not in {r["point"] for r in result.rows}
+    assert {r["status"] for r in result.rows} <= {"ok", "diverged"}  # never "cancelled"
+    monkeypatch.setattr(batch, "run_scenario", real)
+    whole = st.run_study(study, out=out, resume=True, processes=0)
+    assert whole.complete and len(whole.rows) == 4
+    assert whole.new_rows == 4 - len(result.rows)
+    assert {r["status"] for r in whole.rows} <= {"ok", "diverged"}
+
+
 def test_the_shipped_study_is_valid_and_affordable():
     study = st.Study.from_file(st.study_path("appendage_benefit"))
     assert set(study.grid) == {"params.m", "params.l", "initial.theta1", "controller",

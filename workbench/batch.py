@@ -415,6 +415,8 @@ def run_jobs(fn: Callable[[Any], Any], jobs: Iterable[tuple[Hashable, Any]],
                 return
             done, _ = wait(list(pending), timeout=POLL_S, return_when=FIRST_COMPLETED)
             for fut in done:
+                if cancel is not None and cancel.is_set():
+                    return  # what finished after the cancel may have been stopped by it
                 key, arg, suspect = pending.pop(fut)
                 try:
                     value = fut.result()

@@ -933,10 +933,12 @@ def _run(study: Study, store: MemoryStore, pool: Any, cancel: threading.Event | 
     if progress:
         progress(batch.Progress.measure(finished, total, start, 0))
     for outcome in batch.run_jobs(batch.run_scenario, jobs(), pool, cancel=cancel):
-        runs += 1
         kind, key = outcome.key
         result = outcome.value if outcome.error is None else {
             "status": "error", "reason": outcome.error, "metrics": {}, "summary": {}}
+        if (cancel is not None and cancel.is_set()) or result.get("status") == "cancelled":
+            break  # a run the cancel stopped is no result: its point stays for --resume
+        runs += 1
         if kind == "partner":
             store.save_partner(key, result)
             partners[key] = result

@@ -496,6 +496,9 @@ class Session:
             self.panels.rebuild(self.settings)
             self._remember()
             if study is not None:
+                # A study still running is not the one imported: stop it, keep no part of it.
+                self._study_partial = None
+                self.study_worker.cancel("study")
                 self.study = study
                 self.panels.show_study(self._study_view())
             current = result is not None and _same_scenario(settings.scenario, result)
@@ -755,6 +758,11 @@ class Session:
         was computed against (:func:`~.settings.comparison_scenario`)."""
         with self.lock:
             record = self.study
+            if self._study_partial is not None:
+                # the picker shows the running study's cells, not those of self.study
+                self.show_message("a design study is running: load a cell when it has "
+                                  "finished (or Cancel design study)", level="warning")
+                return False
             if record is None:
                 self.show_message("no design study yet: press Run design study",
                                   level="error")
