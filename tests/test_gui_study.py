@@ -155,6 +155,29 @@ def test_cancel_keeps_the_finished_cells_and_a_newer_study_wins(session, monkeyp
     assert session.message.startswith("design study: 4 cells")
 
 
+def test_the_cells_a_cancel_keeps_are_saved_for_a_reload(server, monkeypatch):
+    saved: list[int] = []
+    s = make_session(server, on_saved=lambda sess: saved.append(
+        len(sess.study.rows) if sess.study is not None else -1))
+    try:
+        assert s.wait_idle(30)
+        seen: list[bool] = []
+        entered = threading.Event()
+        monkeypatch.setattr(batch, "run_scenario", _blocking_at(30.0, seen, entered))
+        _choose_2x2(s)
+        s.panels.study_run.value = True
+        assert entered.wait(30)
+        _wait(lambda: s._study_partial is not None and len(s._study_partial.rows) == 1,
+              "the first cell's row")
+        saved.clear()
+        s.panels.study_cancel.value = True
+        assert s.wait_idle(30)
+        _wait(lambda: saved, "the session store to be told")
+        assert saved == [1] and s.study is not None and not s.study.complete
+    finally:
+        s.close()
+
+
 def test_loading_a_cell_flies_it_beside_its_partner(session):
     _choose_2x2(session)
     record = _run(session)

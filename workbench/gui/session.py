@@ -739,6 +739,8 @@ class Session:
                 kept = " (the last study is kept)" if self.study is not None else ""
                 self.show_message(f"design study cancelled{kept}")
             self.panels.show_study(self._study_view())
+        if partial is not None and partial.rows and self._on_saved is not None:
+            self._on_saved(self)  # the kept cells are what a reload brings back
 
     def _study_failed(self, kind: str, exc: BaseException) -> None:
         if not isinstance(exc, (ConfigError, ImportError)):
