@@ -836,7 +836,7 @@ class StudyResult:
             "new_rows": self.new_rows, "runs": self.runs, "wall_time_s": self.wall_time_s,
             "complete": self.complete, "statuses": self.statuses,
             "partner": self.study.partner,
-            "summary": {metric_column(self.study, m): _json_safe(
+            "summary": {metric_column(self.study, m): json_safe(
                 summary_table(self.study, self.rows, m)) for m in self.study.metrics},
         }
 
@@ -1020,7 +1020,13 @@ def panels(study: Study, axes: tuple[str, str] | None = None) -> list[dict[str, 
             itertools.product(*(study.grid[k] for k in others))]
 
 
-def _cell_text(v: float | None, ratio: bool, status: str | None = "ok") -> str:
+RATIO_CLIP = 2.0
+"""Heatmap colours of a benefit ratio stop at this (a cell's text is its true ratio)."""
+
+
+def cell_text(v: float | None, ratio: bool, status: str | None = "ok") -> str:
+    """A heatmap cell's or table's text: the status of a run that did not end ok, — for
+    no value, ∞, or the value (a ratio to 2 decimals)."""
     if status not in ("ok", None):
         return status.replace("diverged", "div.").replace("partner ", "partner<br>")
     if v is None:
@@ -1048,14 +1054,14 @@ def heatmap_figure(study: Study, rows: Sequence[Mapping[str, Any]], metric: str,
     ratio = study.partner
     for j, where in enumerate(combos):
         d = heatmap_data(study, rows, metric, axes, where)
-        z = [[None if v is None else (min(v, 2.0) if ratio else v) for v in line]
+        z = [[None if v is None else (min(v, RATIO_CLIP) if ratio else v) for v in line]
              for line in d["z"]]
-        text = [[_cell_text(v, ratio, st) for v, st in zip(line, sts)]
+        text = [[cell_text(v, ratio, st) for v, st in zip(line, sts)]
                 for line, sts in zip(d["z"], d["status"])]
         fig.add_trace(go.Heatmap(
             x=[_label(v) for v in d["x"]], y=[_label(v) for v in d["y"]], z=z, text=text,
             texttemplate="%{text}", colorscale="RdBu_r" if ratio else "Viridis",
-            zmin=0.0 if ratio else None, zmax=2.0 if ratio else None,
+            zmin=0.0 if ratio else None, zmax=RATIO_CLIP if ratio else None,
             zmid=1.0 if ratio else None, showscale=j == 0, xgap=1, ygap=1,
             hovertemplate=f"{axes[0]} = %{{x}}<br>{axes[1]} = %{{y}}<br>{d['column']} = "
                           "%{text}<extra></extra>",
@@ -1139,7 +1145,7 @@ def panel_text(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
         cells = []
         for c in columns:
             e = t[c]
-            med = _cell_text(e["median"], study.partner)
+            med = cell_text(e["median"], study.partner)
             cells.append(f"{_pct(e['helps']):>5} {_pct(e['hurts']):>5} {med:>6}"
                          if study.partner else med)
         lines.append(f"{_panel_label(t['panel']):<{width}}" + "".join(f"{c:>26}" for c in cells))
@@ -1163,7 +1169,7 @@ def summary_text(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
         for r in table:
             shares = (f"{_pct(r['helps']):>8}{_pct(r['hurts']):>8}" if study.partner else "")
             lines.append(f"{r['key']:<22}{_label(r['value']):>12}{r['points']:>8}{shares}"
-                         f"{_cell_text(r['median'], study.partner):>10}")
+                         f"{cell_text(r['median'], study.partner):>10}")
         blocks.append("\n".join(lines))
     if study.axes and panels(study):
         blocks.append(f"by panel (over {study.axes[0]} × {study.axes[1]}):\n"
@@ -1171,13 +1177,14 @@ def summary_text(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n\n".join(blocks)
 
 
-def _json_safe(value: Any) -> Any:
+def json_safe(value: Any) -> Any:
+    """``value`` with non-finite floats as JSON can hold them: "inf", "-inf", None (NaN)."""
     if isinstance(value, float) and not math.isfinite(value):
         return "inf" if value > 0 else ("-inf" if value < 0 else None)
     if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
+        return {k: json_safe(v) for k, v in value.items()}
     if isinstance(value, list):
-        return [_json_safe(v) for v in value]
+        return [json_safe(v) for v in value]
     return value
 
 
@@ -1198,7 +1205,7 @@ def _summary_html(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
             f"<td>{r['points']}</td>"
             + (f"<td>{_pct(r['helps'])}</td><td>{_pct(r['hurts'])}</td>" if study.partner
                else "")
-            + f"<td>{escape(_cell_text(r['median'], study.partner))}</td></tr>" for r in table)
+            + f"<td>{escape(cell_text(r['median'], study.partner))}</td></tr>" for r in table)
         parts.append(f"<h3>{escape(metric_column(study, metric))}</h3>"
                      f"<table>{head}{body}</table>")
     if study.axes and panels(study):

@@ -231,7 +231,7 @@ def planner_markdown(ps: Any) -> str:
 
 
 # -- the design study ----------------------------------------------------------------------
-RATIO_CLIP = 2.0
+RATIO_CLIP = study.RATIO_CLIP
 """Colours of the benefit heatmap span at most [0, 2] (white at 1); a cell's text is its
 true ratio."""
 RATIO_SPAN_MIN = 0.05
@@ -279,11 +279,7 @@ class StudyPlot:
 def _ratio_text(v: float | None, status: str | None, running: bool) -> str:
     if status is None:
         return "…" if running else "—"  # no row yet: pending while the study runs
-    if status != "ok":  # ours diverged or was refused (ratio ∞), or the partner's did (0)
-        return status.replace("diverged", "div.").replace("partner ", "partner<br>")
-    if v is None:
-        return "—"
-    return "∞" if math.isinf(v) else f"{v:.2f}"
+    return study.cell_text(v, True, status)  # as the sweep's report.html writes it
 
 
 def study_figure(view: Any, data: dict, picked: tuple[int, int] | None = None) -> dict:

@@ -576,12 +576,6 @@ def slim_row(row: Mapping[str, Any], metrics: tuple[str, ...]) -> dict[str, Any]
     return out
 
 
-def _json_number(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None if math.isnan(v) else ("inf" if v > 0 else "-inf")
-    return v
-
-
 @dataclass
 class StudyRecord:
     """A design study the session keeps: what it varied, over which scenario, its rows.
@@ -667,7 +661,7 @@ class StudyRecord:
         """Plain JSON data (an infinite ratio is the string ``"inf"``)."""
         return {"axes": list(self.axes), "values": copy.deepcopy(self.values),
                 "base": copy.deepcopy(self.base),
-                "rows": [{k: _json_number(v) for k, v in r.items()} for r in self.rows],
+                "rows": [study.json_safe(dict(r)) for r in self.rows],
                 "complete": self.complete, "runs": self.runs,
                 "wall_time_s": self.wall_time_s}
 
