@@ -221,6 +221,7 @@ def test_loading_a_cell_flies_it_beside_its_partner(session):
     (MASS, "a, b", "must be numbers separated by commas"),
     (TILT, "1, 2, 3, 4, 5, 6, 7", "7 values: give 1 to 6 different numbers in [-60, 60] deg"),
     ("torque limit", "1, 1", "1 is given twice"),
+    (MASS, "0.1, 0.1000000000001", "0.1 is given twice"),  # one label: one heatmap column
     ("appendage length", " , ", "0 values"),
     ("appendage length", "nan", "outside the allowed range [0.05, 0.5] m"),
 ])

@@ -433,9 +433,10 @@ def check_study_values(axis: str, values: Any) -> list[float]:
         if not math.isfinite(v) or not rng.low <= v <= rng.high:
             raise ConfigError(fld, f"{v:g} is outside the allowed range {rng.describe()}: "
                               f"{_study_values_message(axis)}")
-    if len(set(out)) != len(out):
-        twice = next(v for v in out if out.count(v) > 1)
-        raise ConfigError(fld, f"{twice:g} is given twice: {_study_values_message(axis)}")
+    labels = [value_text(v) for v in out]  # what the heatmap and the picker tell apart
+    if len(set(labels)) != len(labels):
+        twice = next(t for t in labels if labels.count(t) > 1)
+        raise ConfigError(fld, f"{twice} is given twice: {_study_values_message(axis)}")
     return out
 
 
