@@ -178,6 +178,20 @@ def test_the_cells_a_cancel_keeps_are_saved_for_a_reload(server, monkeypatch):
         s.close()
 
 
+def test_a_kept_study_stays_readable_after_a_switch_of_vehicle(session):
+    _choose_2x2(session)
+    session.panels.study_metric.value = "theta1.settling_time"
+    record = _run(session)
+    drawn = session.panels.study_plot.data["z"]
+    assert any(v is not None for line in drawn for v in line)
+    session.panels.model.value = models.SPECS["quadrotor_appendage"].title
+    assert session.wait_idle(60)
+    assert session.settings.study["metric"] == "theta.settling_time"  # Q2's body pitch
+    session.redraw_study()
+    assert session.study is record
+    assert session.panels.study_plot.data["z"] == drawn  # still θ1's ratios, not "—"
+
+
 def test_loading_a_cell_flies_it_beside_its_partner(session):
     _choose_2x2(session)
     record = _run(session)

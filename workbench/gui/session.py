@@ -43,7 +43,7 @@ from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsVi
                        StudyView, View)
 from .scene import SceneView, track_from_result, track_from_trajectory
 from .settings import (Settings, StudyRecord, axis_label, comparison_scenario,
-                       design_study, planner_map, slim_row, study_metrics)
+                       design_study, map_metric, planner_map, slim_row, study_metrics)
 from .worker import Worker
 
 STUDY_DRAW_S = 0.5
@@ -656,7 +656,10 @@ class Session:
             return None
         snapshot = copy.copy(record)
         snapshot.rows = list(record.rows)  # drawn while the study thread appends rows
-        return StudyView(snapshot, self.settings.study["metric"], running)
+        # the settings' metric is the current vehicle's; a kept study of another one is
+        # drawn in its own vehicle's counterpart (θ ↔ θ1), not as a grid of "—"
+        metric = map_metric(self.settings.study["metric"], self.settings.model, record.model)
+        return StudyView(snapshot, metric, running)
 
     def redraw_study(self) -> None:
         """Draw the kept study in the metric the settings now choose (milliseconds: no

@@ -512,7 +512,7 @@ def check_study_metric(metric: Any, allowed: tuple[str, ...], model_name: str = 
     return metric
 
 
-def _map_metric(metric: str, old_model: str, new_model: str) -> str:
+def map_metric(metric: str, old_model: str, new_model: str) -> str:
     """A study metric carried over to another vehicle: the body pitch's metric becomes the
     new body pitch's (θ1 ↔ θ), one the new vehicle lacks the default."""
     allowed = study_metrics(new_model)
@@ -870,7 +870,7 @@ class Settings:
         if model_name not in models.NAMES:
             raise ConfigError("model", f"{model_name!r} is not one of {', '.join(models.NAMES)}")
         if model_name != self.model:
-            self.study["metric"] = _map_metric(self.study["metric"], self.model, model_name)
+            self.study["metric"] = map_metric(self.study["metric"], self.model, model_name)
             self.scenario = transfer(self.scenario, model_name)
             self.reset_weights()  # weights mean something else on another vehicle
             body = BODY_ANGLE[model_name]
