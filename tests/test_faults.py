@@ -65,7 +65,7 @@ def test_infeasible_input_bounds_fall_back_to_lqr_and_say_why():
 
 def test_hard_state_bound_violated_at_start_is_softened_and_reported():
     # x(0) = 30.5 m beyond the hard bound x ≤ 30 m (Table 6.4; soft = "none"): infeasible as
-    # posed, so each such step is solved again with the bound softened (spec §14.4).
+    # posed, so each such step is solved again with the bound softened (thesis-notes §14.4).
     r = result_json({"model": BA, "controller": "mpc", "duration": 2.0,
                      "mpc": {"soft": "none"}, "initial": {"x": 30.5},
                      "reference": {"x": 29.0}})

@@ -25,7 +25,7 @@ def test_printed_gains_6_4_and_6_5_to_four_decimals():
 
 
 def test_discrete_lqr_is_not_what_the_thesis_printed():
-    """E8: the DARE gain at Ts = 0.05 differs (spec §11.1 gives its first row)."""
+    """E8: the DARE gain at Ts = 0.05 differs (thesis-notes §11.1 gives its first row)."""
     conv = models.get("birotor", "thesis").design
     K = lqr_gain(*conv.linearize(), np.eye(6), np.eye(2), Ts=0.05)
     assert K[0] == pytest.approx([0.5408, 0.6847, -4.3608, 0.8794, 1.4176, -1.1636], abs=1e-4)

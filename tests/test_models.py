@@ -99,7 +99,7 @@ def test_birotor_appendage_discrete_matches_appendix_a2():
 
 
 def test_joint_reaction_changes_the_torque_column():
-    """Spec §18: with the reaction on the body B_d(θ̇1, τ) = −2.256 instead of −1.104."""
+    """Thesis-notes §18: with the reaction on the body B_d(θ̇1, τ) = −2.256 instead of −1.104."""
     d = models.get("birotor_appendage", "consistent").discretize()
     assert d.Bd[6, 2] == pytest.approx(-2.256, abs=1e-3)
 
@@ -146,12 +146,12 @@ def test_hover_continuous_p2_matches_spec_5_5():
     assert A[6, 2:4] == pytest.approx([-25.96765, 25.96765], rel=1e-6)
     assert A[7, 2:4] == pytest.approx([124.06765, -124.06765], rel=1e-6)
     assert B[7] == pytest.approx([5.88235, -5.88235, 112.4183], rel=1e-5)
-    # undamped pendulum mode at ±12.249j (spec §3.3)
+    # undamped pendulum mode at ±12.249j (thesis-notes §3.3)
     assert np.max(np.abs(np.linalg.eigvals(A).imag)) == pytest.approx(12.249, abs=1e-3)
 
 
 def test_p2_equations_agree_with_an_independent_lagrange_derivation():
-    """Derive P2 from its energies (spec §5.2) with sympy and compare accelerations."""
+    """Derive P2 from its energies (thesis-notes §5.2) with sympy and compare accelerations."""
     sp = pytest.importorskip("sympy")
     t = sp.symbols("t")
     M, m_, I, L, h, l, g = 1.5, 0.75, 0.0425, 0.5, 0.3, 0.15, 9.81
@@ -187,7 +187,7 @@ def test_p2_equations_agree_with_an_independent_lagrange_derivation():
 
 
 def test_corrected_appendage_sign_body_accelerating_in_y_increases_phi_a():
-    """Spec §7.3: thrust tilted towards +y accelerates the body in +y and must swing the
+    """Thesis-notes §7.3: thrust tilted towards +y accelerates the body in +y and must swing the
     pendulum towards −y, i.e. increase φa (the printed (3.36) gets this wrong, E3)."""
     m = models.get("quadrotor_appendage")
     x_e, u_e = m.hover()

@@ -107,7 +107,8 @@ def test_configuration_errors(p2):
 
 # -- (1) one QP against an independent condensed solve ---------------------------------------
 def condensed_solve(c: MPC, x0: np.ndarray, u_prev: np.ndarray) -> np.ndarray:
-    """The MPC problem of spec §12.1 written densely over the Nc free moves, solved by SLSQP.
+    """The MPC problem of thesis-notes §12.1 written densely over the Nc free moves, solved
+    by SLSQP.
 
     Independent of controllers/qp.py: prediction matrices by recursion, cost and
     constraints from the controller's SI weights and bounds. The state bounds are hard
@@ -366,7 +367,7 @@ def test_infeasible_hard_bounds_fall_back_and_are_counted(p2):
     s = c.stats()
     assert s["failures"] == 1 and s["fallbacks"]["previous_plan"] == 1
     assert np.allclose(u, np.clip(planned, c.u_min, c.u_max))
-    # Softening instead (spec §14.4): solved, counted, the relaxation reported.
+    # Softening instead (thesis-notes §14.4): solved, counted, the relaxation reported.
     c = thesis_mpc(p2, soft="none", soften_on_infeasible=True, y_min=lo, y_max=hi)
     c.step(0.0, x0)
     s = c.stats()

@@ -1,4 +1,5 @@
-"""Geometric half of the MPC-Graph planner: maps, Algorithm 1 (cover), Dijkstra (spec §14.1–§14.3).
+"""Geometric half of the MPC-Graph planner: maps, Algorithm 1 (cover), Dijkstra
+(thesis-notes §14.1–§14.3).
 
 Checks are made against the obstacle data directly (independent geometry written here), not
 through the planner's own predicates.

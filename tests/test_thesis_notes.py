@@ -29,8 +29,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTES = ROOT / "docs" / "thesis-notes.md"
-PRODUCT_DIRS = ("models", "controllers", "planner", "workbench", "static")
+PRODUCT_DIRS = ("models", "controllers", "planner", "workbench", "static", "tests", "docs")
 PRODUCT_FILES = ("README.md",)
+SKIP_FILES = {"tests/test_thesis_notes.py", "docs/thesis-notes.md"}
+"""This file's own examples of citations, and the notes themselves."""
 SUFFIXES = (".py", ".toml", ".md", ".json")
 SKIP_DIRS = {"__pycache__", ".venv", "node_modules"}
 N_ERRATA = 34
@@ -59,8 +61,9 @@ def _product_files() -> list[Path]:
     files = [ROOT / name for name in PRODUCT_FILES if (ROOT / name).is_file()]
     for top in PRODUCT_DIRS:
         for path in sorted((ROOT / top).rglob("*")):
-            if (path.suffix in SUFFIXES and path.is_file()
-                    and not SKIP_DIRS.intersection(path.relative_to(ROOT).parts)):
+            rel = path.relative_to(ROOT)
+            if (path.suffix in SUFFIXES and path.is_file() and rel.as_posix() not in SKIP_FILES
+                    and not SKIP_DIRS.intersection(rel.parts)):
                 files.append(path)
     return files
 
