@@ -98,6 +98,18 @@ def test_bounds_hold_and_thrusts_stay_smooth(model, preset, controller, tilt):
     assert abs(r.state("x")[-1] - 1.0) < 0.05  # and it flew the step
 
 
+def test_the_rough_case_flies_smoothly_with_a_dearer_torque_move():
+    """thesis-notes R7's recipe for the one known rough case: τ's rate weight 0.3."""
+    scn = Scenario(model="birotor_appendage", preset="consistent", controller="ampc",
+                   duration=10.0, initial={"theta1": 50.0}, reference={"x": 1.0},
+                   mpc={"input_rate_weights": [0.1, 0.1, 0.3]})
+    r = engine.run(scn)
+    assert r.status == "ok", r.reason
+    assert all(v <= math.radians(EXCESS_DEG) for v in r.violations.values()), r.violations
+    assert r.summary["thrust_total_variation"] <= TV_LIMIT
+    assert abs(r.state("x")[-1] - 1.0) < 0.05
+
+
 # -- (3) no silent violations ------------------------------------------------------------------
 def test_a_run_beyond_a_bound_says_so_everywhere(capsys, tmp_path):
     # The thesis' first-approach LQR (appendage states unweighted, (6.3)) swings the appendage
