@@ -99,6 +99,22 @@ too), so the ratio would compare different costs."""
 BENEFIT_TIE = 0.01
 """A ratio within 1 % of 1 counts as a tie in the summary (settling times move in steps of
 the output sample)."""
+
+
+def benefit_verdict(ratio: float | None) -> str | None:
+    """A benefit ratio (ours / partner's) read: ``"helps"`` below 1 − :data:`BENEFIT_TIE`,
+    ``"hurts"`` above 1 + it, else ``"tie"``; None for no ratio."""
+    if ratio is None:
+        return None
+    return "helps" if ratio < 1 - BENEFIT_TIE else "hurts" if ratio > 1 + BENEFIT_TIE else "tie"
+
+
+def _share(values: Sequence[float], verdict: str, partner: bool) -> float | None:
+    """The share of ``values`` (benefit ratios) with ``verdict``; None without a partner
+    (no ratios) or without values."""
+    if not values or not partner:
+        return None
+    return sum(benefit_verdict(v) == verdict for v in values) / len(values)
 DEFAULT_METRICS = ("x.settling_time", "z.settling_time", "summary.thrust_effort")
 
 
@@ -1092,10 +1108,8 @@ def summary_table(study: Study, rows: Sequence[Mapping[str, Any]],
         finite = [v for v in values if not math.isinf(v)]
         med = statistics.median(values) if values else None
         return {"key": key, "value": value, "points": len(values),
-                "helps": sum(v < 1 - BENEFIT_TIE for v in values) / len(values)
-                if values and study.partner else None,
-                "hurts": sum(v > 1 + BENEFIT_TIE for v in values) / len(values)
-                if values and study.partner else None,
+                "helps": _share(values, "helps", study.partner),
+                "hurts": _share(values, "hurts", study.partner),
                 "median": med, "finite_median": statistics.median(finite) if finite else None}
 
     out = [line("all", "", [float(v) for _, v in parsed if v is not None])]
@@ -1123,10 +1137,8 @@ def panel_table(study: Study, rows: Sequence[Mapping[str, Any]]) -> list[dict[st
             values = [float(r[column]) for r in mine if r.get(column) is not None]
             entry[column] = {
                 "points": len(values),
-                "helps": sum(v < 1 - BENEFIT_TIE for v in values) / len(values)
-                if values and study.partner else None,
-                "hurts": sum(v > 1 + BENEFIT_TIE for v in values) / len(values)
-                if values and study.partner else None,
+                "helps": _share(values, "helps", study.partner),
+                "hurts": _share(values, "hurts", study.partner),
                 "median": statistics.median(values) if values else None}
         out.append(entry)
     return out

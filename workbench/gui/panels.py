@@ -684,13 +684,7 @@ class Panels:
         self._draw_study()
 
     def show_study_progress(self, fraction: float | None, text: str = "") -> None:
-        if fraction is None:
-            if self.study_progress.visible:
-                self.study_progress.visible = False
-        else:
-            self.study_progress.value = float(min(max(fraction, 0.0), 1.0) * 100.0)
-            if not self.study_progress.visible:
-                self.study_progress.visible = True
+        _show_bar(self.study_progress, fraction)
         if self.study_line.content != text:
             self.study_line.content = text
 
@@ -702,13 +696,7 @@ class Panels:
     def set_progress(self, fraction: float | None) -> None:
         """Show a fraction in [0, 1], or hide the bar (None)."""
         with self._progress_lock:
-            if fraction is None:
-                if self.progress.visible:
-                    self.progress.visible = False
-                return
-            self.progress.value = float(min(max(fraction, 0.0), 1.0) * 100.0)
-            if not self.progress.visible:
-                self.progress.visible = True
+            _show_bar(self.progress, fraction)
 
     def progress_reporter(self, *, scale: float = 1.0, offset: float = 0.0,
                           always: bool = False) -> Progress:
@@ -750,6 +738,18 @@ def _set(handle: Any, value: Any) -> None:
 
 def _clip(value: float, rng: st.FieldRange) -> float:
     return min(max(float(value), rng.low), rng.high)
+
+
+def _show_bar(bar: Any, fraction: float | None) -> None:
+    """A progress bar at ``fraction`` of [0, 1] (clipped), or hidden (None); a handle is
+    only written when it changes (each write is a websocket message)."""
+    if fraction is None:
+        if bar.visible:
+            bar.visible = False
+        return
+    bar.value = float(min(max(fraction, 0.0), 1.0) * 100.0)
+    if not bar.visible:
+        bar.visible = True
 
 
 def _values_text(values: Sequence[float]) -> str:

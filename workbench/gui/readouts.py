@@ -332,8 +332,8 @@ def study_markdown(view: Any) -> str:
     ratios = [r.get(f"benefit.{view.metric}") for r in rec.rows]
     numbers = [float(v) for v in ratios if v is not None]
     tie = study.BENEFIT_TIE
-    helps = sum(v < 1 - tie for v in numbers)
-    hurts = sum(v > 1 + tie for v in numbers)
+    verdicts = [study.benefit_verdict(v) for v in numbers]
+    helps, hurts = verdicts.count("helps"), verdicts.count("hurts")
     median = statistics.median(numbers) if numbers else None
     lines = [f"**Design study** of {models.SPECS[rec.model].title}, "
              f"{base.get('controller', 'lqr')}, {fmt(base.get('duration', 10.0))} s: "
@@ -359,8 +359,8 @@ def cell_markdown(view: Any, values: dict | None) -> str:
     if row is None:
         return f"*{where}: {'running…' if view.running else 'not run'}*"
     ratio = row.get(f"benefit.{m}")
-    verdict = ("" if ratio is None else " (the appendage helps)" if ratio < 1 - study.BENEFIT_TIE
-               else " (the appendage hurts)" if ratio > 1 + study.BENEFIT_TIE else " (a tie)")
+    verdict = {None: "", "helps": " (the appendage helps)", "hurts": " (the appendage hurts)",
+               "tie": " (a tie)"}[study.benefit_verdict(ratio)]
     shown = "—" if ratio is None else "∞" if math.isinf(ratio) else f"{ratio:.3g}"
     return (f"{where}: {m} ours {fmt(row.get(m), 3)}, partner {fmt(row.get(f'partner.{m}'), 3)}"
             f" → **{shown}**{verdict}; runs: {row.get('status')} / "

@@ -36,7 +36,7 @@ from models import ConfigError
 
 from .. import batch, engine, results
 from ..scenario import Scenario
-from ..study import BENEFIT_TIE
+from ..study import benefit_verdict
 from . import jobs
 from .panels import Panels
 from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsView,
@@ -718,7 +718,7 @@ class Session:
             self.panels.show_study(self._study_view())
             metric = self.settings.study["metric"]
             ratios = [r.get(f"benefit.{metric}") for r in record.rows]
-            helps = sum(v is not None and v < 1 - BENEFIT_TIE for v in ratios)
+            helps = [benefit_verdict(v) for v in ratios].count("helps")
             self.show_message(f"design study: {len(record.rows)} cells, {record.runs} runs in "
                               f"{record.wall_time_s:.1f} s; the appendage helps in {helps} "
                               f"({metric})")
