@@ -35,7 +35,7 @@ from concurrent.futures import (FIRST_COMPLETED, CancelledError, Executor, Futur
                                 ProcessPoolExecutor, ThreadPoolExecutor, wait)
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from typing import Any, Callable, Hashable, Iterable, Iterator
+from typing import Any, Callable, Hashable, Iterable, Iterator, Mapping
 
 from models import ConfigError, whole_number
 
@@ -124,6 +124,21 @@ def run_scenario(data: dict[str, Any], *, cancel: Any = None,
 def _error_result(reason: str, start: float) -> dict[str, Any]:
     return {"status": "error", "reason": reason, "metrics": {}, "summary": {},
             "violations": {}, "wall_time_s": time.perf_counter() - start}
+
+
+def figures(result: Mapping[str, Any], *, prefix: str = "",
+            groups: tuple[str, ...] = ("summary",)) -> dict[str, Any]:
+    """A :func:`run_scenario` result's figures by their flat names (the contract of sweep
+    columns and regression quantities): ``<prefix><state>.<metric>``, then
+    ``<prefix><group>.<key>`` for each of ``groups``."""
+    out: dict[str, Any] = {}
+    for state, entry in result.get("metrics", {}).items():
+        for metric, value in entry.items():
+            out[f"{prefix}{state}.{metric}"] = value
+    for group in groups:
+        for key, value in result.get(group, {}).items():
+            out[f"{prefix}{group}.{key}"] = value
+    return out
 
 
 # -- executors -------------------------------------------------------------------------------

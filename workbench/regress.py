@@ -250,14 +250,7 @@ def load_golden(case: Case) -> dict[str, Any]:
 def quantities(result: Mapping[str, Any]) -> dict[str, Any]:
     """Every compared quantity of a result, by name: ``<state>.<metric>``,
     ``summary.<key>``, ``violations.<name>``."""
-    out: dict[str, Any] = {}
-    for state, entry in result.get("metrics", {}).items():
-        for metric, value in entry.items():
-            out[f"{state}.{metric}"] = value
-    for group in ("summary", "violations"):
-        for key, value in result.get(group, {}).items():
-            out[f"{group}.{key}"] = value
-    return out
+    return batch.figures(result, groups=("summary", "violations"))
 
 
 def compare(golden: Mapping[str, Any], now: Mapping[str, Any], scenario: Mapping[str, Any],

@@ -549,14 +549,8 @@ def _shared_states(model_names: Iterable[str]) -> list[str]:
 def flatten(result: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """``<prefix>status``, ``<prefix>reason``, ``<prefix><state>.<metric>`` and
     ``<prefix>summary.<key>`` of a result (the values of its JSON)."""
-    out: dict[str, Any] = {f"{prefix}status": result["status"],
-                           f"{prefix}reason": result["reason"]}
-    for state, entry in result.get("metrics", {}).items():
-        for metric, value in entry.items():
-            out[f"{prefix}{state}.{metric}"] = value
-    for key, value in result.get("summary", {}).items():
-        out[f"{prefix}summary.{key}"] = value
-    return out
+    return {f"{prefix}status": result["status"], f"{prefix}reason": result["reason"],
+            **batch.figures(result, prefix=prefix)}
 
 
 def benefit(ours: Any, partner: Any, *, status: tuple[str, str] = ("ok", "ok"),
