@@ -116,17 +116,23 @@ def _blocking_at(tilt: float, seen_cancel: list[bool], entered: threading.Event)
     return job
 
 
-def test_cancel_keeps_the_finished_cells_and_a_newer_study_wins(session, monkeypatch):
+def _hold_at_tilt_30(s, monkeypatch, **choose) -> tuple[list[bool], threading.Event]:
+    """Run a 2 × 2 study whose tilt-30 runs wait for the cancel; return once the first cell
+    has its row (the list records whether the cancel reached each held run)."""
     seen: list[bool] = []
     entered = threading.Event()
     monkeypatch.setattr(batch, "run_scenario", _blocking_at(30.0, seen, entered))
-    _choose_2x2(session)
-
-    # Cancel: the run in flight is told, the finished cell is kept and drawn
-    session.panels.study_run.value = True
+    _choose_2x2(s, **choose)
+    s.panels.study_run.value = True
     assert entered.wait(30)
-    _wait(lambda: session._study_partial is not None and len(session._study_partial.rows) == 1,
+    _wait(lambda: s._study_partial is not None and len(s._study_partial.rows) == 1,
           "the first cell's row")
+    return seen, entered
+
+
+def test_cancel_keeps_the_finished_cells_and_a_newer_study_wins(session, monkeypatch):
+    # Cancel: the run in flight is told, the finished cell is kept and drawn
+    seen, entered = _hold_at_tilt_30(session, monkeypatch)
     session.panels.study_cancel.value = True
     assert session.wait_idle(30)
     _wait(lambda: seen, "the run in flight to end")
@@ -161,14 +167,7 @@ def test_the_cells_a_cancel_keeps_are_saved_for_a_reload(server, monkeypatch):
         len(sess.study.rows) if sess.study is not None else -1))
     try:
         assert s.wait_idle(30)
-        seen: list[bool] = []
-        entered = threading.Event()
-        monkeypatch.setattr(batch, "run_scenario", _blocking_at(30.0, seen, entered))
-        _choose_2x2(s)
-        s.panels.study_run.value = True
-        assert entered.wait(30)
-        _wait(lambda: s._study_partial is not None and len(s._study_partial.rows) == 1,
-              "the first cell's row")
+        _hold_at_tilt_30(s, monkeypatch)
         saved.clear()
         s.panels.study_cancel.value = True
         assert s.wait_idle(30)
@@ -340,13 +339,7 @@ def test_a_running_study_neither_loads_its_cells_nor_outlives_an_import(server, 
     imported = _run(session)
     text = session.export_json()
 
-    seen: list[bool] = []
-    entered = threading.Event()
-    monkeypatch.setattr(batch, "run_scenario", _blocking_at(30.0, seen, entered))
-    _choose_2x2(session, masses="0.75, 1")
-    session.panels.study_run.value = True  # a second study, held in flight at tilt 30
-    assert entered.wait(30)
-    _wait(lambda: session._study_partial is not None, "the running study")
+    seen, _ = _hold_at_tilt_30(session, monkeypatch, masses="0.75, 1")  # a second study
     # the picker names the running study's cells: loading one is refused, not misread
     assert not session.load_study_cell({MASS: 0.75, TILT: 5.0})
     assert session.message.startswith("a design study is running"), session.message
