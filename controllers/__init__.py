@@ -12,12 +12,13 @@ Knows models, never a GUI. :func:`simulate` closes the loop around a :class:`mod
 """
 
 from .lqr import LQR, lqr_gain
-from .mpc import MODES, MPC, THESIS_MPC, Plan, thesis_mpc
+from .mpc import MODES, MPC, PRESET_MPC_CHANGES, THESIS_MPC, Plan, mpc_tuning, thesis_mpc
 from .prediction import rk4_linearize, zoh_affine
 from .simulate import (Cancelled, ContinuousController, Controller, SampledController, SimResult,
                        simulate)
 from .weights import bryson, check_weights, diagonal, scaled, spans
 
-__all__ = ["Cancelled", "ContinuousController", "Controller", "LQR", "MODES", "MPC", "Plan",
-           "SampledController", "SimResult", "THESIS_MPC", "bryson", "check_weights", "diagonal",
-           "lqr_gain", "rk4_linearize", "scaled", "simulate", "spans", "thesis_mpc", "zoh_affine"]
+__all__ = ["Cancelled", "ContinuousController", "Controller", "LQR", "MODES", "MPC",
+           "PRESET_MPC_CHANGES", "Plan", "SampledController", "SimResult", "THESIS_MPC", "bryson",
+           "check_weights", "diagonal", "lqr_gain", "mpc_tuning", "rk4_linearize", "scaled",
+           "simulate", "spans", "thesis_mpc", "zoh_affine"]

@@ -805,7 +805,8 @@ class MPC:
         count), ``softened`` (hard bounds relaxed to stay feasible), ``inaccurate``
         ("solved inaccurate", used), ``soft_violation_max`` (largest bound relaxation used,
         SI of its state), ``soft_violation`` (state -> largest relaxation), ``n_var``,
-        ``n_con``, ``nnz_A``, ``weighting``, ``scale_x``, ``scale_u``.
+        ``n_con``, ``nnz_A``, ``weighting``, ``output_weights``, ``input_weights``,
+        ``input_rate_weights`` (as given, before any scaling), ``scale_x``, ``scale_u``.
         """
         def ms(values: list[float], q: float) -> float | None:
             return float(np.percentile(values, q) * 1e3) if values else None
@@ -838,6 +839,9 @@ class MPC:
             "n_con": self.layout.n_con,
             "nnz_A": int(self.qp.A.nnz),
             "weighting": self.weighting,
+            "output_weights": self.weights["output"].tolist(),
+            "input_weights": self.weights["input"].tolist(),
+            "input_rate_weights": self.weights["input_rate"].tolist(),
             "scale_x": self.scale[0].tolist(),
             "scale_u": self.scale[1].tolist(),
         }
@@ -853,8 +857,30 @@ def _usable(status: str, z: np.ndarray) -> bool:
     return status in ("solved", "solved inaccurate") and bool(np.all(np.isfinite(z)))
 
 
+PRESET_MPC_CHANGES: dict[str, dict[str, dict[str, Any]]] = {
+    # thesis-notes R7. Under `consistent` the joint torque's reaction acts on the body (E2):
+    # with Table 6.4's rate weight 0.1 on τ, A-MPC from θ1(0) = 50° rides a period-2
+    # oscillation of the torque into the thrusts (F1 varies by 41 N in 10 s; an independent
+    # implementation of the same A-MPC: 44 N). A dearer torque move (0.3) flies every case
+    # of both presets' matrix within its bounds at ≤ 23 N. `thesis` keeps the tables as printed.
+    "consistent": {"birotor_appendage": {"input_rate_weights": (0.1, 0.1, 0.3)}},
+}
+"""Where a preset's MPC tuning departs from :data:`THESIS_MPC` (preset → model → keys)."""
+
+
+def mpc_tuning(model_name: str, preset: str = "thesis") -> dict[str, Any]:
+    """The MPC tuning of ``model_name`` under ``preset``: Tables 6.4/6.7
+    (:data:`THESIS_MPC`) with the preset's changes (:data:`PRESET_MPC_CHANGES`)."""
+    try:
+        table = THESIS_MPC[model_name]
+    except KeyError:
+        raise ConfigError("model", f"no thesis MPC tuning for {model_name!r}") from None
+    return {**table, **PRESET_MPC_CHANGES.get(preset, {}).get(model_name, {})}
+
+
 def thesis_mpc(model: Model, **overrides: Any) -> MPC:
-    """An :class:`MPC` with the thesis' tuning (Tables 6.4/6.7, :data:`THESIS_MPC`).
+    """An :class:`MPC` with the thesis' tuning (Tables 6.4/6.7, :data:`THESIS_MPC`), and
+    under the model's preset that preset's changes (:func:`mpc_tuning`).
 
     Defaults beyond the tables: ``x_ref`` = hover, ``soft="outputs"`` (toolbox default,
     §9.3), the weights on SI variables (``weighting="si"``); with ``weighting="scaled"``
@@ -868,10 +894,7 @@ def thesis_mpc(model: Model, **overrides: Any) -> MPC:
         ``tau_rate_max`` (N·m/s): a hard rate bound ±tau_rate_max·Ts on the appendage
         joint torques (the thesis gives no value, §9.2).
     """
-    try:
-        table = THESIS_MPC[model.name]
-    except KeyError:
-        raise ConfigError("model", f"no thesis MPC tuning for {model.name!r}") from None
+    table = mpc_tuning(model.name, model.preset)
     kw: dict[str, Any] = {key: (list(v) if isinstance(v, tuple) else v)
                           for key, v in table.items()}
     kw["x_ref"] = model.hover()[0]

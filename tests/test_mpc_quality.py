@@ -14,7 +14,7 @@ import pytest
 from scipy.optimize import minimize
 
 import models
-from controllers.mpc import THESIS_MPC, thesis_mpc
+from controllers.mpc import PRESET_MPC_CHANGES, THESIS_MPC, thesis_mpc
 from controllers.prediction import rk4_rollout
 from workbench import engine
 from workbench.cli import main as cli_main
@@ -67,16 +67,9 @@ CASES = ([("birotor_appendage", p, c, t) for p in ("thesis", "consistent")
           for c in ("mpc", "ampc", "ampc_ltv", "nmpc") for t in (10, 30, 50)]
          + [("quadrotor_appendage", p, c, t) for p in ("thesis", "consistent")
             for c in ("mpc", "ampc", "ampc_ltv", "nmpc") for t in (30, 50)])
-KNOWN = {("birotor_appendage", "consistent", "ampc", 50):
-         "the thesis' single frozen A-MPC model rides a period-2 (Nyquist) mode of the cheap "
-         "joint torque, which the consistent preset couples to the body: F1 varies by "
-         "about 40 N in 10 s (an independent implementation of the same A-MPC: 44 N); "
-         "ampc_ltv and nmpc fly it smoothly"}
 
 
-@pytest.mark.parametrize("model,preset,controller,tilt", [
-    pytest.param(*case, marks=pytest.mark.xfail(strict=True, reason=KNOWN[case]))
-    if case in KNOWN else case for case in CASES])
+@pytest.mark.parametrize("model,preset,controller,tilt", CASES)
 def test_bounds_hold_and_thrusts_stay_smooth(model, preset, controller, tilt):
     ref = {"x": 1.0} if model.startswith("birotor") else {"x": 1.0, "y": 1.0}
     scn = Scenario(model=model, preset=preset, controller=controller, duration=10.0,
@@ -98,16 +91,38 @@ def test_bounds_hold_and_thrusts_stay_smooth(model, preset, controller, tilt):
     assert abs(r.state("x")[-1] - 1.0) < 0.05  # and it flew the step
 
 
-def test_the_rough_case_flies_smoothly_with_a_dearer_torque_move():
-    """thesis-notes R7's recipe for the one known rough case: τ's rate weight 0.3."""
+def test_the_presets_tunings_are_the_tables_but_for_the_recorded_change():
+    """`thesis` flies Table 6.4 as printed; `consistent` departs only where
+    PRESET_MPC_CHANGES says (thesis-notes R7), and every result records the weights it used;
+    a scenario's own [mpc] input_rate_weights wins under either preset."""
+    def rates(preset: str, **mpc) -> list[float]:
+        scn = Scenario(model="birotor_appendage", preset=preset, controller="ampc",
+                       duration=0.2, mpc=mpc)
+        return engine.run(scn).solver["input_rate_weights"]
+
+    assert rates("thesis") == list(THESIS_MPC["birotor_appendage"]["input_rate_weights"])
+    assert rates("consistent") == [0.1, 0.1, 0.3]
+    assert rates("consistent", input_rate_weights=[0.1, 0.1, 0.1]) == [0.1, 0.1, 0.1]
+    for preset, changes in PRESET_MPC_CHANGES.items():
+        for model_name, keys in changes.items():
+            assert set(keys) == {"input_rate_weights"}, (preset, model_name)
+    assert rates("thesis", input_rate_weights=[0.2, 0.2, 0.2]) == [0.2, 0.2, 0.2]
+
+
+def test_why_consistent_changes_the_torque_rate_weight():
+    """thesis-notes R7: with Table 6.4's τ rate weight (0.1) under `consistent`, A-MPC from
+    θ1(0) = 50° rides a period-2 torque oscillation into the thrusts (an independent
+    implementation of the same A-MPC: 44 N). If this ever flies within the goal, the
+    preset's change can go."""
     scn = Scenario(model="birotor_appendage", preset="consistent", controller="ampc",
-                   duration=10.0, initial={"theta1": 50.0}, reference={"x": 1.0},
-                   mpc={"input_rate_weights": [0.1, 0.1, 0.3]})
+                   duration=10.0, output_dt=0.05, initial={"theta1": 50.0},
+                   reference={"x": 1.0}, mpc={"input_rate_weights": [0.1, 0.1, 0.1]})
     r = engine.run(scn)
     assert r.status == "ok", r.reason
-    assert all(v <= math.radians(EXCESS_DEG) for v in r.violations.values()), r.violations
-    assert r.summary["thrust_total_variation"] <= TV_LIMIT
-    assert abs(r.state("x")[-1] - 1.0) < 0.05
+    assert r.summary["thrust_total_variation"] > TV_LIMIT
+    step = np.diff(r.input("tau")[:41])  # the first 2 s, one move per sample (Ts = 0.05 s)
+    reversals = int(np.sum(np.sign(step[1:]) != np.sign(step[:-1])))
+    assert reversals >= 30, reversals  # of 39: τ alternates nearly every sample (0.3: 14)
 
 
 # -- (3) no silent violations ------------------------------------------------------------------

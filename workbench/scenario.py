@@ -51,7 +51,7 @@ from typing import Any, Mapping
 import models
 import static
 from controllers.mpc import MODES as MPC_MODES
-from controllers.mpc import THESIS_MPC, WEIGHTINGS
+from controllers.mpc import THESIS_MPC, WEIGHTINGS, mpc_tuning
 from models import ConfigError, did_you_mean, reject_unknown, whole_number
 
 from . import defaults
@@ -473,7 +473,7 @@ def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
     rates = src.get("mpc", {}).get("input_rate_weights")
     if isinstance(rates, list) and len(rates) == len(models.SPECS[old_model].input_names):
         by_name = dict(zip(models.SPECS[old_model].input_names, rates))  # by input name
-        table = THESIS_MPC[model_name]["input_rate_weights"]
+        table = mpc_tuning(model_name, src.get("preset", "thesis"))["input_rate_weights"]
         out["mpc"] = {**out["mpc"], "input_rate_weights": [
             by_name.get(n, d) for n, d in zip(spec.input_names, table)]}
     return out
