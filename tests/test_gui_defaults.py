@@ -71,3 +71,21 @@ def test_q2_lqr_defaults_weigh_the_appendage_and_reset_keeps_them():
     bare = run(Scenario.from_dict({"model": "quadrotor_appendage", "initial": {"theta": 5.0},
                                    "reference": {"x": 1.0}}))
     assert bare.status == "diverged" and "theta_a" in bare.reason
+
+
+def test_the_weights_line_says_where_a_preset_departs_from_the_tables():
+    """Under `consistent` the appendage bi-rotor's MPC tuning differs from Table 6.4 in the
+    torque's rate weight (thesis-notes R7): the line beside the sliders says so, and stops
+    saying so when the scenario sets that weight itself."""
+    s = picked("birotor_appendage", "ampc")
+    assert s.weights_source() == "thesis MPC tuning (Table 6.4/6.7)"
+    s.set_choice("preset", "consistent")
+    line = s.weights_source()
+    assert "consistent: input_rate_weights = [0.1, 0.1, 0.3]" in line, line
+    flown = run(Scenario.from_dict({**s.scenario_copy(), "duration": 0.2}))
+    assert flown.solver["input_rate_weights"] == [0.1, 0.1, 0.3]
+    s.scenario.setdefault("mpc", {})["input_rate_weights"] = [0.1, 0.1, 0.1]
+    assert s.weights_source() == "thesis MPC tuning (Table 6.4/6.7)"
+    conventional = picked("birotor", "ampc")
+    conventional.set_choice("preset", "consistent")
+    assert conventional.weights_source() == "thesis MPC tuning (Table 6.4/6.7)"

@@ -816,6 +816,13 @@ class Settings:
         if w.get("bryson"):
             return "Bryson's rule"
         if self.controller in MPC_CONTROLLERS:
+            preset = self.scenario.get("preset", "thesis")
+            own = self.scenario.get("mpc", {})
+            departs = [f"{key} = {value}" for key, value
+                       in defaults.mpc_departures(self.model, preset).items() if key not in own]
+            if departs:
+                return (f"thesis MPC tuning (Table 6.4/6.7); {preset}: {', '.join(departs)} "
+                        "(thesis-notes R7)")
             return "thesis MPC tuning (Table 6.4/6.7)"
         return "thesis LQR weights (6.3)/(6.6)"
 
