@@ -402,6 +402,16 @@ def test_partner_scenario_keeps_weights_by_name():
     assert "limits" not in out and "params" not in out
 
 
+def test_partner_rate_weights_take_the_missing_inputs_from_the_presets_tuning():
+    """A conventional scenario's own rate weights move over by input name; the appendage's
+    torque gets its preset's default (Table 6.4's 0.1; 0.3 under consistent, thesis-notes R7)."""
+    for preset, tau in (("thesis", 0.1), ("consistent", 0.3)):
+        scn = {"model": "birotor", "preset": preset, "controller": "ampc",
+               "mpc": {"input_rate_weights": [0.2, 0.4]}}
+        out = transfer(scn, "birotor_appendage")
+        assert out["mpc"]["input_rate_weights"] == [0.2, 0.4, tau], preset
+
+
 class _FakeClient:
     """What the app uses of a viser client, on the server's shared GUI and scene."""
 
