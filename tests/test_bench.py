@@ -45,7 +45,10 @@ def test_a_missed_memory_promise_is_counted_and_fails_the_bench(monkeypatch, cap
     assert bench.GOALS["memory_growth_ratio"] == 1.10  # the README's "within 10 %"
     monkeypatch.setitem(bench.GROUPS, "fake", _fake({"memory_growth_ratio": 1.25}))
     code = main(["bench", "--only", "fake"])
-    assert code == 3 and "GOAL MISSED: memory_growth_ratio" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert code == 3 and "GOAL MISSED: memory_growth_ratio" in printed
+    # Absolute goals depend on the CPU: the log says which machine measured them.
+    assert printed.splitlines()[0].startswith("machine: ") and " cores" in printed
     monkeypatch.setitem(bench.GROUPS, "fake", _fake({"memory_growth_ratio": 1.04}))
     assert main(["bench", "--only", "fake"]) == 0
 

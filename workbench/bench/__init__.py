@@ -19,6 +19,8 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+import os
+import platform
 import statistics
 import time
 from typing import Callable, Iterable
@@ -116,6 +118,27 @@ def _finite_or_none(value: object) -> float | None:
     return v if math.isfinite(v) else None
 
 
+def machine() -> str:
+    """The machine the figures were measured on, in one line: the absolute goals (step
+    times) depend on the CPU, so a figure is read with it."""
+    cpu, mhz = platform.processor() or platform.machine(), None
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                key, _, value = line.partition(":")
+                if key.strip() == "model name" and cpu in ("", platform.machine()):
+                    cpu = value.strip()
+                elif key.strip() == "cpu MHz" and mhz is None:
+                    mhz = float(value)
+    except (OSError, ValueError):
+        pass
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    import osqp  # the solver behind every MPC figure
+
+    return (f"machine: {cpu}{f' at {mhz:.0f} MHz' if mhz else ''}, {os.cpu_count()} cores, "
+            f"load {load:.2f}; Python {platform.python_version()}, OSQP {osqp.__version__}")
+
+
 def run_bench(*, quick: bool = False, only: Iterable[str] | None = None, log: Log = None
               ) -> Figures:
     """Run the benchmark groups (all, or ``only``) and return every figure by name, plus
@@ -137,6 +160,8 @@ def run_bench(*, quick: bool = False, only: Iterable[str] | None = None, log: Lo
             raise models.ConfigError("bench --quick", f"group {slow[0]!r} has no quick mode; "
                                      "run it without --quick")
     out: Figures = {}
+    if log:
+        log(machine())
     for name, fn in functions.items():
         if log:
             log(f"== {name}")
