@@ -9,7 +9,7 @@ The MPC tuning itself (Tables 6.4/6.7: horizons, weights, state and input bounds
 from __future__ import annotations
 
 from controllers.mpc import MODES as MPC_CONTROLLERS
-from controllers.mpc import PRESET_MPC_CHANGES, THESIS_MPC
+from controllers.mpc import THESIS_MPC, mpc_tuning
 
 LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
     # First-approach weights (6.3) and (6.6); appendage states unweighted, torque 0.01 (§11.2).
@@ -71,7 +71,8 @@ def state_bounds(model_name: str) -> tuple[list[float], list[float]]:
 
 
 def mpc_departures(model_name: str, preset: str) -> dict[str, list[float]]:
-    """Where ``preset``'s MPC tuning departs from Tables 6.4/6.7 for ``model_name`` (key →
-    value; empty for ``thesis``): thesis-notes R7, :data:`controllers.mpc.PRESET_MPC_CHANGES`."""
-    changes = PRESET_MPC_CHANGES.get(preset, {}).get(model_name, {})
-    return {key: list(value) for key, value in changes.items()}
+    """Where ``preset``'s MPC tuning (:func:`controllers.mpc.mpc_tuning`) departs from
+    Tables 6.4/6.7 for ``model_name`` (key → value; empty for ``thesis``; thesis-notes R7)."""
+    table = THESIS_MPC[model_name]
+    return {key: list(value) for key, value in mpc_tuning(model_name, preset).items()
+            if value != table[key]}

@@ -121,17 +121,19 @@ def _finite_or_none(value: object) -> float | None:
 def machine() -> str:
     """The machine the figures were measured on, in one line: the absolute goals (step
     times) depend on the CPU, so a figure is read with it."""
-    cpu, mhz = platform.processor() or platform.machine(), None
-    try:
+    info: dict[str, str] = {}
+    try:  # Linux: the first processor's entries (platform.processor() is often empty)
         with open("/proc/cpuinfo", encoding="utf-8") as fh:
             for line in fh:
                 key, _, value = line.partition(":")
-                if key.strip() == "model name" and cpu in ("", platform.machine()):
-                    cpu = value.strip()
-                elif key.strip() == "cpu MHz" and mhz is None:
-                    mhz = float(value)
-    except (OSError, ValueError):
+                info.setdefault(key.strip(), value.strip())
+    except OSError:
         pass
+    cpu = info.get("model name") or platform.processor() or platform.machine()
+    try:
+        mhz = float(info["cpu MHz"])
+    except (KeyError, ValueError):
+        mhz = None
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     import osqp  # the solver behind every MPC figure
 
