@@ -690,7 +690,8 @@ class MPC:
             res = solver.solve(raise_error=False)
             iters = res.info.iter
         ok = _usable(res.info.status, res.x)
-        reason = res.info.status if np.all(np.isfinite(res.x)) else "non-finite solution"
+        reason = (res.info.status if ok or np.isfinite(res.x).all()
+                  else "non-finite solution")
         if not ok and self.soften_on_infeasible and self._hard_bounds():
             # thesis-notes §14.4: e.g. a disturbed start outside the hard box. Solve again with the
             # hard state bounds softened (same exact penalty) and count it.
@@ -849,12 +850,12 @@ class MPC:
 
 def _sane(model: tuple[np.ndarray, ...]) -> bool:
     """Whether a prediction model is finite and of a size OSQP can factor."""
-    return all(bool(np.all(np.abs(a) < 1e12)) for a in model)  # False for NaN too
+    return all(float(np.abs(a).max()) < 1e12 for a in model)  # False for NaN too
 
 
 def _usable(status: str, z: np.ndarray) -> bool:
     """OSQP reached its (possibly lower-accuracy) termination with a finite solution."""
-    return status in ("solved", "solved inaccurate") and bool(np.all(np.isfinite(z)))
+    return status in ("solved", "solved inaccurate") and bool(np.isfinite(z).all())
 
 
 PRESET_MPC_CHANGES: dict[str, dict[str, dict[str, Any]]] = {
