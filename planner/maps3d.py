@@ -17,7 +17,7 @@ left, z up (altitude above the floor ``zmin``), right-handed — the frame the b
 the quadrotors in. The quadrotor models fly in the thesis' earth frame with z along gravity
 (down, thesis-notes §2.2); their states are the map coordinates rotated by π about x:
 ``x_model = x``, ``y_model = −y``, ``z_model = −z``. That conversion happens in one place,
-:class:`planner.motion.StateAxes` (``workbench.planning.QUADROTOR_AXES``); everything in
+:class:`planner.motion.StateAxes` (``workbench.engine.planning.QUADROTOR_AXES``); everything in
 ``planner/`` — covers, graphs, references, node bounds — is in map coordinates.
 """
 

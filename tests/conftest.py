@@ -93,8 +93,8 @@ def server():
 def make_session(server, model: str = "birotor_appendage", *, duration: float | None = None,
                  debounce_s: float = 0.005, **kw):
     """A browser-less Session on ``server`` with its first run done."""
-    from workbench.gui.session import Session
-    from workbench.gui.settings import Settings, default_scenario
+    from workbench.apps.gui.session import Session
+    from workbench.apps.gui.settings import Settings, default_scenario
 
     n = next(_session_count)
     settings = kw.pop("settings", None)

@@ -1,4 +1,4 @@
-"""The batch runner (workbench.batch): its executor factory (local pool, this process, a
+"""The batch runner (workbench.batch.jobs): its executor factory (local pool, this process, a
 Dask scheduler), its job loop (cancel, a worker that dies), and the same rows on a real
 Dask ``LocalCluster`` with worker processes as from single runs and the local pool."""
 
@@ -12,10 +12,11 @@ import time
 import pytest
 
 from models import ConfigError
-from workbench import batch, planning
+from workbench.batch import jobs as batch
+from workbench.engine import planning
 from workbench.engine import run
-from workbench.scenario import Scenario
-from workbench.study import Study, run_study
+from workbench.engine.scenario import Scenario
+from workbench.batch.study import Study, run_study
 
 SMALL = {
     "base": {"model": "birotor_appendage", "controller": "lqr", "duration": 4.0,
@@ -221,7 +222,7 @@ def test_a_cluster_that_goes_away_stops_the_sweep_and_keeps_its_rows(tmp_path):
         pool.shutdown(wait=False)
         for t in closing:
             t.join(30)
-    from workbench.study import ResultStore
+    from workbench.batch.study import ResultStore
 
     kept = ResultStore.read_rows(tmp_path)
     assert 1 <= len(kept) < 8 and all(r["status"] == "ok" for r in kept)

@@ -15,9 +15,10 @@ import pytest
 
 from models import ConfigError
 from models.plant import ODE_ATOL, ODE_RTOL
-from workbench import bench, defaults
-from workbench.bench import lqr as lqr_bench
-from workbench.cli import main
+from workbench.apps import bench
+from workbench.engine import defaults
+from workbench.apps.bench import lqr as lqr_bench
+from workbench.apps.cli import main
 
 
 def _fake(figures):
@@ -71,14 +72,15 @@ def test_quick_reaches_every_group_or_is_refused(monkeypatch):
 
 
 def test_a_broken_import_names_its_cause(monkeypatch, capsys):
-    monkeypatch.setitem(sys.modules, "workbench.bench.load", None)  # import fails
-    with pytest.raises(RuntimeError, match=r"'load' cannot be loaded from workbench\.bench\.load"):
+    monkeypatch.setitem(sys.modules, "workbench.apps.bench.load", None)  # import fails
+    with pytest.raises(RuntimeError,
+                       match=r"'load' cannot be loaded from workbench\.apps\.bench\.load"):
         bench.run_bench(only=["load"])
     assert main(["bench", "--only", "load"]) == 1
     err = capsys.readouterr().err
-    assert "workbench.bench.load" in err and "unknown group" not in err
-    for module, args in (("workbench.plan_cli", ["plan", "thesis"]),
-                         ("workbench.server", ["serve"])):
+    assert "workbench.apps.bench.load" in err and "unknown group" not in err
+    for module, args in (("workbench.apps.plan_cli", ["plan", "thesis"]),
+                         ("workbench.apps.server", ["serve"])):
         with monkeypatch.context() as m:
             m.setitem(sys.modules, module, None)
             assert main(args) == 1
@@ -117,7 +119,7 @@ def test_every_lqr_bench_scenario_flies():
 
 
 def test_memory_is_read_for_the_server_and_its_workers():
-    from workbench.bench.load import ServerProcess
+    from workbench.apps.bench.load import ServerProcess
 
     # A stand-in "server" whose child holds ~100 MiB: the total must include the child.
     code = ("import subprocess, sys, time; "
@@ -143,7 +145,7 @@ def test_memory_is_read_for_the_server_and_its_workers():
 def test_the_fuzz_group_finds_the_fuzz_tests_of_this_checkout():
     from pathlib import Path
 
-    from workbench.bench import fuzz
+    from workbench.apps.bench import fuzz
 
     here = Path(__file__).resolve().parents[1]
     assert fuzz.ROOT == here

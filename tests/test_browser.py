@@ -19,7 +19,7 @@ from typing import Any, Iterator
 
 import pytest
 
-from workbench.gui.settings import Settings
+from workbench.apps.gui.settings import Settings
 
 CHROMIUM = os.environ.get("WORKBENCH_CHROMIUM", "/usr/bin/chromium")
 ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
@@ -106,7 +106,7 @@ def test_slider_change_in_the_browser_brings_a_new_result():
     sync_playwright = _require_browser()
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
-    from workbench.server import start
+    from workbench.apps.server import start
 
     server, app = start(host="127.0.0.1", port=0)
     url = f"http://127.0.0.1:{server.get_port()}/"
@@ -174,13 +174,13 @@ def test_slider_change_in_the_browser_brings_a_new_result():
 
 @contextlib.contextmanager
 def _one_page(kind: str, *, height: int, **serve: Any) -> Iterator[tuple[Any, Any, Any, Path]]:
-    """A server (``serve``: :func:`workbench.server.start`'s options), headless Chromium and
+    """A server (``serve``: :func:`workbench.apps.server.start`'s options), headless Chromium and
     one page on it, logging plotly.js calls; yields (app, the page's session, page, the
     screenshot's path). Afterwards the page's script errors (less the logged upstream race)
     fail the test, and so does a missing screenshot."""
     sync_playwright = _require_browser()
 
-    from workbench.server import start
+    from workbench.apps.server import start
 
     server, app = start(host="127.0.0.1", port=0, **serve)
     url = f"http://127.0.0.1:{server.get_port()}/"

@@ -137,7 +137,7 @@ def _serve_output(*args: str, wait_for: tuple[str, ...]) -> tuple[str, str, int]
 
 
 def test_serve_says_clearly_when_it_is_reachable_from_other_machines():
-    from workbench.server import exposure_warning, is_loopback
+    from workbench.apps.server import exposure_warning, is_loopback
 
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost")
     assert not is_loopback("0.0.0.0") and not is_loopback("example.org")
@@ -200,8 +200,9 @@ def test_a_bad_engine_processes_variable_is_an_error(value):
 def test_missing_data_is_an_error_not_an_empty_list(tmp_path, monkeypatch, capsys):
     """An installation without its data says so; it never prints an empty list."""
     import planner.maps
-    from workbench import experiments, scenario
-    from workbench.cli import main
+    from workbench.reports import experiments
+    from workbench.engine import scenario
+    from workbench.apps.cli import main
 
     monkeypatch.setattr(experiments, "EXPERIMENT_DIR", tmp_path)
     monkeypatch.setattr(planner.maps, "MAPS_DIR", tmp_path)

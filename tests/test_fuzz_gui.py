@@ -22,10 +22,11 @@ from hypothesis import strategies as st
 
 import models
 from models import ConfigError
-from workbench import Scenario, results
-from workbench.gui import settings as gs
+from workbench import Scenario
+from workbench.engine import results
+from workbench.apps.gui import settings as gs
 import planner
-from workbench.gui.settings import PLANNER_VEHICLES, Settings, planner_map
+from workbench.apps.gui.settings import PLANNER_VEHICLES, Settings, planner_map
 
 viser = pytest.importorskip("viser")
 

@@ -26,8 +26,9 @@ import models
 import planner
 from controllers import simulate
 from models import ConfigError
-from workbench import Scenario, planning, setup
-from workbench.scenario import MAX_DURATION, MAX_HORIZON
+from workbench import Scenario, setup
+from workbench.engine import planning
+from workbench.engine.scenario import MAX_DURATION, MAX_HORIZON
 
 ROOT = Path(__file__).resolve().parents[1]
 FUZZ = dict(deadline=None, derandomize=True, database=None,

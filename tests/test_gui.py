@@ -20,11 +20,12 @@ import pytest
 
 viser = pytest.importorskip("viser")
 
-from workbench import cli, engine  # noqa: E402
-from workbench.gui import scene as gs  # noqa: E402
-from workbench.gui.app import WorkbenchApp  # noqa: E402
-from workbench.gui.worker import Worker  # noqa: E402
-from workbench.gui.settings import LOG_MIN, Settings, transfer  # noqa: E402
+from workbench.apps import cli  # noqa: E402
+from workbench.engine import closed_loop as engine  # noqa: E402
+from workbench.apps.gui import scene as gs  # noqa: E402
+from workbench.apps.gui.app import WorkbenchApp  # noqa: E402
+from workbench.apps.gui.worker import Worker  # noqa: E402
+from workbench.apps.gui.settings import LOG_MIN, Settings, transfer  # noqa: E402
 
 import models  # noqa: E402
 
@@ -144,7 +145,7 @@ def test_bounds_exceeded_are_said_and_tabled_while_the_run_stays_ok(session):
 
 
 def test_a_failed_run_after_a_model_switch_shows_the_new_vehicle_alone(server, monkeypatch):
-    from workbench.gui.panels import TITLES
+    from workbench.apps.gui.panels import TITLES
 
     # The browser's defaults fly both vehicles from 40°; the failure is staged: the appendage
     # vehicle's runs use the thesis' first-approach weights (θ2 unweighted, τ at 0.01), which
@@ -324,7 +325,7 @@ def test_mpc_controller_runs_or_says_why(session):
 
 
 def test_planner_graph_start_goal_and_flight(session):
-    pytest.importorskip("workbench.planning")
+    pytest.importorskip("workbench.engine.planning")
     session.planner_request("graph")
     assert session.wait_idle(30)
     ps = session.planner
@@ -469,7 +470,7 @@ def test_reconnect_resumes_settings_and_result(server):
 
 
 def test_serve_binds_localhost_and_reports_busy_port(capsys):
-    from workbench.server import start
+    from workbench.apps.server import start
 
     a_srv, a_app = start(port=0)
     try:

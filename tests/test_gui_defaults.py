@@ -8,8 +8,9 @@ from __future__ import annotations
 import pytest
 
 import models
-from workbench import Scenario, engine, run
-from workbench.gui.settings import CONTROLLER_LABELS, Settings
+from workbench import Scenario, run
+from workbench.engine import closed_loop as engine
+from workbench.apps.gui.settings import CONTROLLER_LABELS, Settings
 
 SOFT_TOLERANCE = 1e-3
 """m, rad: how far a state bound may be crossed by solver accuracy (engine.EXCEEDED)."""

@@ -20,11 +20,11 @@ viser = pytest.importorskip("viser")
 
 import models  # noqa: E402
 from models import ConfigError  # noqa: E402
-from workbench import planning  # noqa: E402
-from workbench.gui import scene as gs  # noqa: E402
-from workbench.gui.panels import TITLES  # noqa: E402
-from workbench.gui.session import Session  # noqa: E402
-from workbench.gui.settings import Settings, check_planner, default_scenario  # noqa: E402
+from workbench.engine import planning  # noqa: E402
+from workbench.apps.gui import scene as gs  # noqa: E402
+from workbench.apps.gui.panels import TITLES  # noqa: E402
+from workbench.apps.gui.session import Session  # noqa: E402
+from workbench.apps.gui.settings import Settings, check_planner, default_scenario  # noqa: E402
 
 MAP = "wall_window"  # 16 × 8 × 5 m, a wall with one window; flown in about 0.5 s
 
@@ -348,8 +348,8 @@ def test_the_display_frame_is_the_3d_maps_frame():
 def test_planner_jobs_run_in_the_engine_pool_when_the_server_has_one(server):
     """``workbench serve`` gives sessions an EnginePool: a flight and a Monte Carlo batch go
     to its worker processes (off the server's GIL) and come back as the in-process ones."""
-    from workbench.gui import jobs
-    from workbench.runner import EnginePool
+    from workbench.apps.gui import jobs
+    from workbench.engine.runner import EnginePool
 
     with EnginePool(1) as pool:
         s, _ = _session(server)

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from workbench.gui import protocol
+from workbench.apps.gui import protocol
 
-GUI = Path(__file__).resolve().parents[1] / "workbench" / "gui"
+GUI = Path(__file__).resolve().parents[1] / "workbench" / "apps" / "gui"
 MODULES = sorted(p.stem for p in GUI.glob("*.py") if p.stem != "__init__")
 
 
@@ -21,13 +21,14 @@ def _tree(module: str) -> ast.Module:
 
 def _imports(module: str) -> set[str]:
     """Every module ``module`` imports, anywhere in it (lazy imports included), as dotted
-    names; ``.x`` / ``..x`` resolved to ``workbench.gui.x`` / ``workbench.x``."""
+    names; ``.x`` / ``..x`` / ``...x`` resolved to ``workbench.apps.gui.x`` / ``workbench.apps.x``
+    / ``workbench.x``."""
     out = set()
     for node in ast.walk(_tree(module)):
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
-            base = {0: "", 1: "workbench.gui", 2: "workbench"}[node.level]
+            base = {0: "", 1: "workbench.apps.gui", 2: "workbench.apps", 3: "workbench"}[node.level]
             name = ".".join(p for p in (base, node.module or "") if p)
             out.add(name)
             if node.module is None:  # from . import settings
@@ -37,14 +38,14 @@ def _imports(module: str) -> set[str]:
 
 def _gui_imports(module: str) -> set[str]:
     return {n.rpartition(".")[2] for n in _imports(module)
-            if n.startswith("workbench.gui.") and n.rpartition(".")[2] in MODULES}
+            if n.startswith("workbench.apps.gui.") and n.rpartition(".")[2] in MODULES}
 
 
 def test_the_gui_reaches_the_controllers_only_through_the_engine():
     for module in MODULES:
         bad = {n for n in _imports(module) if n.split(".")[0] == "controllers"}
-        assert not bad, f"workbench/gui/{module}.py imports {bad}: ask workbench.engine " \
-                        "or workbench.defaults"
+        assert not bad, (f"workbench/apps/gui/{module}.py imports {bad}: ask the engine "
+                         "(workbench.engine)")
 
 
 def test_gui_modules_import_each_other_without_a_cycle():

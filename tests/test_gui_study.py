@@ -15,9 +15,12 @@ viser = pytest.importorskip("viser")
 
 import models  # noqa: E402
 from models import ConfigError  # noqa: E402
-from workbench import Scenario, batch, cli, engine  # noqa: E402
-from workbench.gui import settings as gs  # noqa: E402
-from workbench.gui.settings import Settings, StudyRecord  # noqa: E402
+from workbench import Scenario  # noqa: E402
+from workbench.batch import jobs as batch  # noqa: E402
+from workbench.apps import cli  # noqa: E402
+from workbench.engine import closed_loop as engine  # noqa: E402
+from workbench.apps.gui import settings as gs  # noqa: E402
+from workbench.apps.gui.settings import Settings, StudyRecord  # noqa: E402
 
 from conftest import make_session  # noqa: E402
 
@@ -377,7 +380,7 @@ def test_design_study_cells_run_in_the_engine_pool_when_the_server_has_one(serve
     """``workbench serve`` gives sessions an EnginePool: a study's cells go to its worker
     processes one per process (never a pool inside a pool worker), and the rows equal the
     in-process study's."""
-    from workbench.runner import EnginePool
+    from workbench.engine.runner import EnginePool
 
     with EnginePool(1) as pool:
         s = make_session(server, engine_pool=pool)

@@ -24,9 +24,15 @@ URL = re.compile(r"appendage workbench: (http://127\.0\.0\.1:\d+)")
 
 def _copy_checkout(dest: Path) -> Path:
     """The project as a fresh clone has it (no venv, no build leftovers)."""
-    shutil.copytree(ROOT, dest, ignore=shutil.ignore_patterns(
-        ".venv", ".git", "build", "*.egg-info", "__pycache__", ".pytest_cache", "reports",
-        "out", "test-output"))
+    anywhere = shutil.ignore_patterns(".venv", ".git", "build", "*.egg-info", "__pycache__",
+                                      ".pytest_cache")
+    outputs = {"reports", "out", "test-output"}  # output folders at the top (not workbench/reports)
+
+    def ignore(folder: str, names: list[str]) -> set[str]:
+        top = Path(folder) == ROOT
+        return set(anywhere(folder, names)) | ({n for n in names if n in outputs} if top else set())
+
+    shutil.copytree(ROOT, dest, ignore=ignore)
     return dest
 
 

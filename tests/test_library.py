@@ -85,8 +85,8 @@ def test_dependencies_point_downward_only():
 
 def test_the_engine_pulls_in_no_gui_and_no_benchmark():
     code = ("import sys, models, controllers, planner, workbench, workbench.engine, "
-            "workbench.cli; bad = sorted(m for m in sys.modules if m.startswith(('viser', "
-            "'workbench.gui', 'workbench.bench', 'cvxpy', 'casadi', 'distributed'))); "
+            "workbench.apps.cli; bad = sorted(m for m in sys.modules if m.startswith(('viser', "
+            "'workbench.apps.gui', 'workbench.apps.bench', 'cvxpy', 'casadi', 'distributed'))); "
             "print(bad); sys.exit(1 if bad else 0)")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120, cwd=ROOT)

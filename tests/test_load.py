@@ -1,8 +1,8 @@
-"""The workbench server through real websocket connections (:mod:`workbench.bench.probe`
+"""The workbench server through real websocket connections (:mod:`workbench.apps.bench.probe`
 speaks viser's protocol, as a browser tab does): sessions at once keep to their own
 results, and a tab that drops — mid-run or while it connects — leaves no work behind.
 
-The server runs in this process (``workbench.server.start``) so the app can be inspected;
+The server runs in this process (``workbench.apps.server.start``) so the app can be inspected;
 ``workbench bench --only load`` runs the same clients against a ``workbench serve`` process.
 """
 
@@ -18,10 +18,11 @@ import pytest
 
 viser = pytest.importorskip("viser")
 
-from workbench.bench.probe import Probe  # noqa: E402
-from workbench.gui.settings import Settings  # noqa: E402
-from workbench.bench.load import LoadSession, owners_of, session_weights, weight_key  # noqa: E402
-from workbench.server import start  # noqa: E402
+from workbench.apps.bench.probe import Probe  # noqa: E402
+from workbench.apps.gui.settings import Settings  # noqa: E402
+from workbench.apps.bench.load import (LoadSession, owners_of, session_weights,  # noqa: E402
+                                       weight_key)
+from workbench.apps.server import start  # noqa: E402
 
 pytestmark = pytest.mark.filterwarnings("ignore:Queued a .* on a closed connection")
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench.metrics import crossings, quadratic_cost, step_metrics
+from workbench.engine.metrics import crossings, quadratic_cost, step_metrics
 
 T = np.linspace(0, 20, 20001)
 

@@ -16,9 +16,9 @@ from scipy.optimize import minimize
 import models
 from controllers.mpc import PRESET_MPC_CHANGES, THESIS_MPC, thesis_mpc
 from controllers.prediction import rk4_rollout
-from workbench import engine
-from workbench.cli import main as cli_main
-from workbench.scenario import Scenario
+from workbench.engine import closed_loop as engine
+from workbench.apps.cli import main as cli_main
+from workbench.engine.scenario import Scenario
 
 REFERENCE = Path(__file__).parent / "data" / "reference_mpc"
 ANGLE = {"birotor_appendage": "theta1", "quadrotor_appendage": "theta"}

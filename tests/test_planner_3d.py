@@ -21,7 +21,7 @@ import planner
 from models.errors import ConfigError
 from planner import ObstacleMap3D, build_cover, grow_node, plan_path
 from planner.motion import FlightSettings, _constraint_box
-from workbench import planning
+from workbench.engine import planning
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED_3D = ("pillar_forest", "wall_window", "warehouse")
@@ -458,7 +458,7 @@ def test_a_model_of_the_other_dimension_is_one_line_naming_model(map_name, model
 
 
 def test_box_mesh_is_the_boxes_faces():
-    from workbench.planning_plots import box_mesh
+    from workbench.reports.planning_plots import box_mesh
 
     boxes = [[0, 1, 0, 2, 0, 3], [5, 6, 5, 6, 5, 6]]
     mesh = box_mesh(boxes, color="grey", opacity=0.5, name="b")

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from workbench import planning
+from workbench.engine import planning
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from workbench.cli import main
-from workbench.gui.settings import Settings
-from workbench.results import EXPORT_FORMAT
-from workbench.regress import GOLDEN_FORMAT, load_cases
+from workbench.apps.cli import main
+from workbench.apps.gui.settings import Settings
+from workbench.engine.results import EXPORT_FORMAT
+from workbench.batch.regress import GOLDEN_FORMAT, load_cases
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "static" / "scenarios"

@@ -1,4 +1,4 @@
-"""Results in files (workbench.results): a run's JSON reads back into the same result,
+"""Results in files (workbench.engine.results): a run's JSON reads back into the same result,
 checked for what its readers use; the session document the browser exports is what
 ``workbench run`` and the browser's Import read."""
 
@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from models import ConfigError
-from workbench import Scenario, cli, engine, results, run
+from workbench import Scenario, run
+from workbench.apps import cli
+from workbench.engine import closed_loop as engine, results
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""The engine in worker processes (workbench.runner.EnginePool): same results as in
+"""The engine in worker processes (workbench.engine.runner.EnginePool): same results as in
 process, cancel and progress across the process boundary, errors re-raised with their
 type and field, a dead worker costs one call its speed but not its result."""
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from models import ConfigError
-from workbench import engine
-from workbench.runner import EnginePool
-from workbench.scenario import Scenario
+from workbench.engine import closed_loop as engine
+from workbench.engine.runner import EnginePool
+from workbench.engine.scenario import Scenario
 
 LQR = {"model": "birotor_appendage", "controller": "lqr", "duration": 5.0,
        "initial": {"theta1": 5.0}, "reference": {"x": 1.0}}
@@ -144,7 +144,7 @@ def test_a_closed_pool_runs_in_this_process():
 
 
 def test_other_errors_keep_their_type_and_message():
-    from workbench.runner import _pack_error, _unpack_error
+    from workbench.engine.runner import _pack_error, _unpack_error
 
     for exc in (ZeroDivisionError("float division by zero"), ImportError("no casadi"),
                 KeyError("x")):

@@ -1,4 +1,4 @@
-"""``workbench sweep`` and workbench.study: rows equal single runs, the partner, benefit
+"""``workbench sweep`` and workbench.batch.study: rows equal single runs, the partner, benefit
 ratios, bad study files, failing points, durability under SIGKILL and Ctrl-C, resume, the
 report and the engine API of the browser's design-study panel."""
 
@@ -20,10 +20,10 @@ import pytest
 
 import models
 from models import ConfigError
-from workbench import study as st
-from workbench.cli import main
+from workbench.batch import study as st
+from workbench.apps.cli import main
 from workbench.engine import run
-from workbench.scenario import Scenario
+from workbench.engine.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -367,7 +367,7 @@ def test_a_run_the_cancel_stopped_is_no_row_and_resume_runs_it(tmp_path, monkeyp
     and ``--resume`` flies it."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from workbench import batch
+    from workbench.batch import jobs as batch
 
     scenario = {"model": "birotor_appendage", "controller": "lqr", "duration": 2.0,
                 "initial": {"theta1": 5.0}, "reference": {"x": 1.0}}

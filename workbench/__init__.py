@@ -10,12 +10,12 @@ The library face: build a :class:`Scenario`, :func:`run` it, read the :class:`Re
 'ok'
 """
 
-from . import defaults
-from .engine import Result, exceeded, operating_bounds, run, setup, violations
-from .experiments import get_experiment, list_experiments
-from .plots import response_figure
-from .reproduce import reproduce
-from .scenario import CONTROLLERS, Scenario
+from .engine import defaults
+from .engine.closed_loop import Result, exceeded, operating_bounds, run, setup, violations
+from .reports.experiments import get_experiment, list_experiments
+from .reports.plots import response_figure
+from .reports.reproduce import reproduce
+from .engine.scenario import CONTROLLERS, Scenario
 
 __all__ = ["CONTROLLERS", "Result", "Scenario", "defaults", "exceeded", "get_experiment",
            "list_experiments", "operating_bounds", "reproduce", "response_figure", "run",

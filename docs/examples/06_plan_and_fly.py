@@ -5,7 +5,7 @@ fly the path with A-MPC on the nonlinear plant. The flight's JSON keys are those
     python docs/examples/06_plan_and_fly.py
 """
 
-from workbench import planning
+from workbench.engine import planning
 
 flight = planning.fly("thesis", seed=0).to_dict()
 print(f"{len(flight['nodes'])} rectangles, path through nodes {flight['path']}")

@@ -27,7 +27,7 @@ import models
 from controllers import SimResult
 from models import ConfigError
 
-from . import engine
+from . import closed_loop as engine
 from .scenario import Scenario
 
 EXPORT_FORMAT = "appendage-workbench/session-1"
@@ -35,7 +35,7 @@ EXPORT_FORMAT = "appendage-workbench/session-1"
 DOCUMENT_KEYS = ("format", "scenario", "view", "planner", "study", "result", "compare_result",
                  "study_result")
 """Top-level keys of a session document (``study``: the browser's design-study options;
-``study_result``: its last design study, checked by ``workbench.gui.settings``)."""
+``study_result``: its last design study, checked by ``workbench.apps.gui.settings``)."""
 MAX_DOCUMENT_BYTES = 1 << 20
 """Largest document read from a browser (1 MiB; an export of a 60 s run is ≈ 0.3 MiB)."""
 MAX_NAME_CHARS = 200

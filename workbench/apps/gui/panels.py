@@ -23,8 +23,8 @@ from typing import Any, Callable, Iterator, Sequence
 import models
 from models import ConfigError
 
-from ..defaults import MPC_CONTROLLERS
-from ..experiments import list_experiments, runs
+from ...engine.defaults import MPC_CONTROLLERS
+from ...reports.experiments import list_experiments, runs
 from . import settings as st
 from .protocol import (Commands, Mutation, PlannerState, PlaybackView, Progress, ResultsView,
                        StudyView)

@@ -272,7 +272,7 @@ def _check(runner: Runner, by_key: dict, chk: dict, preset: str) -> str:
 
 def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, list, list]:
     """Figs. 6.8–6.10: graph, path, nominal flight, Monte Carlo table per θ1(0)."""
-    from . import planning
+    from ..engine import planning
     from .planning_plots import flight_figure, map_figure, monte_carlo_figure
 
     d = exp.data
@@ -346,7 +346,7 @@ def _run_planner(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, 
 def _run_planner_3d(exp: Experiment, mc_runs: int | None, progress) -> tuple[list, list, list]:
     """MPC-Graph in 3-D (not in the thesis, thesis-notes §14.6): per map and quadrotor the
     nominal flight; a Monte Carlo table per quadrotor and θ(0); does the appendage help?"""
-    from . import planning
+    from ..engine import planning
     from .planning_plots import flight_figure, monte_carlo_figure
 
     d = exp.data

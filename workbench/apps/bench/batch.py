@@ -18,8 +18,8 @@ import statistics
 import time
 from typing import Any, Callable
 
-from .. import batch
-from ..study import Study, run_study
+from ...batch import jobs as batch
+from ...batch.study import Study, run_study
 
 SPEEDUP_GOAL = 1.7
 DASK_GOAL = 0.75

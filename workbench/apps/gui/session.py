@@ -34,9 +34,10 @@ from typing import Any, Callable, Mapping, Sequence
 
 from models import ConfigError
 
-from .. import batch, engine, results
-from ..scenario import Scenario
-from ..study import benefit_verdict
+from ...batch import jobs as batch
+from ...engine import closed_loop as engine, results
+from ...engine.scenario import Scenario
+from ...batch.study import benefit_verdict
 from . import jobs
 from .panels import Panels
 from .protocol import (Mutation, PlannerState, Playback, PlaybackView, ResultsView,
@@ -93,7 +94,7 @@ class Session:
     on_saved
         Called with the session after each good result (the app's session store).
     engine_pool
-        A :class:`~workbench.runner.EnginePool` (or anything with its ``run``): the
+        A :class:`~workbench.engine.runner.EnginePool` (or anything with its ``run``): the
         engine part of re-runs goes to its worker processes, off this process's GIL.
         None: ``engine.run`` in the owner thread.
     """
@@ -424,7 +425,7 @@ class Session:
             self.show_message(f"loaded preset {label}; running…")
 
     def export_dict(self) -> dict[str, Any]:
-        """The session document (:func:`workbench.results.export_document`): settings,
+        """The session document (:func:`workbench.engine.results.export_document`): settings,
         last good results and the last design study (``study_result``); ``workbench run``
         accepts it unchanged."""
         with self.lock:
@@ -434,7 +435,7 @@ class Session:
             return doc
 
     def export_json(self) -> str:
-        """:meth:`export_dict` as JSON (:func:`workbench.results.dumps`)."""
+        """:meth:`export_dict` as JSON (:func:`workbench.engine.results.dumps`)."""
         return results.dumps(self.export_dict())
 
     def export_toml(self) -> str:
@@ -457,7 +458,7 @@ class Session:
 
     def import_file(self, name: Any, content: Any) -> bool:
         """The Import button: size, UTF-8 and JSON syntax are checked before the file is
-        parsed (:func:`workbench.results.decode`); the name is never used as a path."""
+        parsed (:func:`workbench.engine.results.decode`); the name is never used as a path."""
         try:
             filename, text = results.decode(name, content)
         except ConfigError as exc:
@@ -543,7 +544,7 @@ class Session:
         key = jobs.graph_key(p, omap)
         cover = self.planner.cover
         if cover is None or self.planner.key != key:
-            from .. import planning
+            from ...engine import planning
 
             cover, _ = planning.plan(omap, seed=int(p["seed"]))
         return omap, cover, planner.plan_path(cover, start=omap.start, goal=omap.goal), key

@@ -47,7 +47,7 @@ CONNECT_TIMEOUT_S = 10.0
 """How long to wait for the scheduler to answer and for a first worker to join."""
 CLUSTER_HINT = ("needs the optional 'cluster' extra (Dask distributed): "
                 "pip install 'appendage-workbench[cluster]'")
-PRELOAD = ("workbench.engine", "workbench.mpc_setup")
+PRELOAD = ("workbench.engine.closed_loop", "workbench.engine.mpc_setup")
 """Modules the forkserver imports before it forks the local workers."""
 POLL_S = 0.1
 """How often a waiting batch looks at its cancel event."""
@@ -68,21 +68,21 @@ def _init_local_worker(owner: int) -> None:
     imported once."""
     import signal
 
-    from . import runner
+    from ..engine import runner
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for var in runner.THREAD_VARS:
         os.environ[var] = "1"
     threading.Thread(target=runner._watch_owner, args=(owner,), name="batch-owner-watch",
                      daemon=True).start()
-    from . import engine, mpc_setup  # noqa: F401
+    from ..engine import closed_loop as engine, mpc_setup  # noqa: F401
 
 
 def _probe() -> dict[str, Any]:
     """What a worker runs before the batch: proof that it imports the project."""
     import workbench
 
-    from . import engine  # noqa: F401
+    from ..engine import closed_loop as engine  # noqa: F401
 
     return {"pid": os.getpid(), "workbench": os.path.dirname(workbench.__file__)}
 
@@ -105,8 +105,8 @@ def run_scenario(data: dict[str, Any], *, cancel: Any = None,
         {name: excess, SI} — the values of the result JSON (:meth:`Result.to_dict`), so a
         sweep row equals ``workbench run`` of the same scenario — and ``wall_time_s``.
     """
-    from .engine import run
-    from .scenario import Scenario
+    from ..engine.closed_loop import run
+    from ..engine.scenario import Scenario
 
     start = time.perf_counter()
     try:
@@ -174,7 +174,7 @@ class BatchExecutor(Executor):
             return self._client.get_executor(pure=False)
         if self.kind == "inline":
             return ThreadPoolExecutor(max_workers=1, thread_name_prefix="batch-inline")
-        from . import runner
+        from ..engine import runner
 
         methods = multiprocessing.get_all_start_methods()
         ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")

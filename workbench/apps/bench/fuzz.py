@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
-ROOT = Path(__file__).resolve().parents[2]  # workbench/bench/fuzz.py → the checkout
+ROOT = Path(__file__).resolve().parents[3]  # workbench/apps/bench/fuzz.py → the checkout
 TESTS = ("tests/test_fuzz_inputs.py", "tests/test_fuzz_gui.py")
 TIMEOUT_S = 900.0
 FIGURES = ("fuzz_cases", "fuzz_failures", "fuzz_seconds")

@@ -3,7 +3,7 @@ Monte Carlo batch of the options a browser set (:attr:`~.settings.Settings.plann
 the design study's grid (:attr:`~.settings.Settings.study`).
 
 Module-level, with picklable arguments and values, so that a session can hand them to the
-server's :class:`~workbench.runner.EnginePool` (``EnginePool.call``: worker processes, off
+server's :class:`~workbench.engine.runner.EnginePool` (``EnginePool.call``: worker processes, off
 the server's GIL) as it does the engine runs, or call them in its owner thread without one.
 Never called from a browser callback. ``cancel`` is anything with ``is_set()``;
 ``progress(fraction)`` takes a fraction of the job in [0, 1].
@@ -21,12 +21,13 @@ import threading
 from concurrent.futures import CancelledError, Executor, Future, ThreadPoolExecutor
 from typing import Any, Callable, Mapping
 
-from .. import planning, study
+from ...engine import planning
+from ...batch import study
 from .settings import planner_map, planner_model
 
 Progress = Callable[[float], None]
 Call = Callable[..., Any]
-"""``call(fn, *args, cancel=…, progress=…)``: :meth:`workbench.runner.EnginePool.call`, or
+"""``call(fn, *args, cancel=…, progress=…)``: :meth:`workbench.engine.runner.EnginePool.call`, or
 :func:`call_here`."""
 
 
@@ -45,7 +46,7 @@ def fly(p: Mapping[str, Any], *, cancel: Any = None,
     graph : tuple
         ``(map, cover, path plan, graph_key)`` the flight flew (drawn with it).
     flight : dict
-        :meth:`workbench.planning.FlightResult.to_dict` (``model``, ``positions`` in the
+        :meth:`workbench.engine.planning.FlightResult.to_dict` (``model``, ``positions`` in the
         map's frame, ``trajectory`` in the model's, ``status`` …).
     """
     omap = planner_map(p)
@@ -56,7 +57,7 @@ def fly(p: Mapping[str, Any], *, cancel: Any = None,
 
 def monte_carlo(p: Mapping[str, Any], *, cancel: Any = None,
                 progress: Progress | None = None) -> dict[str, Any]:
-    """:func:`workbench.planning.monte_carlo` of the chosen map, vehicle, runs per angle,
+    """:func:`workbench.engine.planning.monte_carlo` of the chosen map, vehicle, runs per angle,
     initial body pitches (θ1(0) planar, θ(0) 3-D) and seed: its summary, with every run's
     map-frame path (``x``, ``z`` or ``x``, ``y``, ``z``)."""
     omap = planner_map(p)
@@ -78,7 +79,7 @@ def call_here(fn: Callable[..., Any], *args: Any, cancel: Any = None,
 
 
 class CellExecutor(Executor):
-    """The executor a design study's :func:`workbench.study.run_study` submits its cells
+    """The executor a design study's :func:`workbench.batch.study.run_study` submits its cells
     to: each ``fn(arg)`` (:func:`workbench.batch.run_scenario` of a cell's scenario) runs
     as ``call(fn, arg, cancel=cancel)`` in one of ``workers`` threads.
 
@@ -129,7 +130,7 @@ def run_study(s: study.Study, *, cancel: threading.Event, call: Call = call_here
     call, workers
         Where the runs go (:class:`CellExecutor`).
     progress, on_row
-        As :func:`workbench.study.run_study`: a :class:`workbench.batch.Progress` after
+        As :func:`workbench.batch.study.run_study`: a :class:`workbench.batch.Progress` after
         every row, and every row as it is stored.
     """
     cells = CellExecutor(call, workers, cancel)

@@ -3,7 +3,7 @@ along a run, and the planner's obstacle map.
 
 Display frame: z up, metres. Planar vehicles fly in the x–z plane (y = const); the
 quadrotors' earth frame has z down, so it is shown rotated by π about x (x, −y, −z). That
-rotation is the planner's own map ↔ model tie (:data:`workbench.planning.QUADROTOR_AXES`,
+rotation is the planner's own map ↔ model tie (:data:`workbench.engine.planning.QUADROTOR_AXES`,
 thesis-notes §14.6), taken from there: the display frame *is* the 3-D maps' frame (z up,
 x forward, y left), so a 3-D map, its cover, path and Monte Carlo traces are drawn in their
 own coordinates and a quadrotor flight's model states land on its map-frame ``positions``.
@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 
 import models
 
-from ..planning import QUADROTOR_AXES
+from ...engine.planning import QUADROTOR_AXES
 
 # -- colours (RGBA) --------------------------------------------------------------------------
 BODY = (52, 101, 164, 255)

@@ -8,7 +8,7 @@ keeps the websockets, plots and playback.
 ``EnginePool.run`` blocks the calling thread (a session's owner thread) until the result
 is back, with the signature of :func:`workbench.engine.run`; ``EnginePool.call`` does the
 same for any module-level ``fn(*args, cancel=…, progress=…)`` with picklable arguments and
-value (the GUI's planner flights and Monte Carlo batches, ``workbench/gui/jobs.py``):
+value (the GUI's planner flights and Monte Carlo batches, ``workbench/apps/gui/jobs.py``):
 
 cancel / progress across the process boundary
     One slot per job in flight in two shared arrays (a cancel flag and a progress float),
@@ -48,7 +48,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 if TYPE_CHECKING:
-    from .engine import Result
+    from .closed_loop import Result
     from .scenario import Scenario
 
 POLL_S = 0.02
@@ -79,7 +79,7 @@ def _init_worker(cancel_flags: Any, progress: Any, owner: int) -> None:
     import controllers  # noqa: F401
     import models
 
-    from . import engine, mpc_setup  # noqa: F401
+    from . import closed_loop as engine, mpc_setup  # noqa: F401
 
     for name in models.SPECS:  # the generated dynamics modules
         models.get(name)
@@ -119,7 +119,7 @@ def _ping() -> int:
 
 def _work(slot: int, scn: "Scenario") -> tuple[str, Any]:
     """One engine run in a worker: ``("ok", fields)`` or ``("error", exception info)``."""
-    from . import engine
+    from . import closed_loop as engine
 
     def progress(fraction: float) -> None:
         _progress[slot] = float(fraction)
@@ -155,7 +155,7 @@ def _unpack_result(fields: dict[str, Any]) -> "Result":
     import models
     from models.model import Model
 
-    from .engine import Result
+    from .closed_loop import Result
 
     name, preset, params, design_params = fields.pop("_model")
     model = Model(models.SPECS[name], preset, params, design_params)
@@ -402,7 +402,7 @@ class EnginePool:
 
     def _fallback(self, scn: "Scenario", cancel: threading.Event | None,
                   progress: Callable[[float], None] | None) -> "Result":
-        from . import engine
+        from . import closed_loop as engine
 
         with self._lock:
             self.fallbacks += 1

@@ -16,11 +16,11 @@ import plotly.io as pio
 
 import models
 
-from .. import study
-from ..engine import EXCEEDED
-from ..experiments import fmt
-from ..planning import GOAL_REGION
-from ..plots import response_figure
+from ...batch import study
+from ...engine.closed_loop import EXCEEDED
+from ...reports.experiments import fmt
+from ...engine.planning import GOAL_REGION
+from ...reports.plots import response_figure
 from .settings import study_unit, value_text
 
 PLOT_POINTS = 400
@@ -90,7 +90,7 @@ class _NothingYet:
 
 
 class ResponsePlot:
-    """One plotly element; the figure is laid out by :func:`workbench.plots.response_figure`
+    """One plotly element; the figure is laid out by :func:`workbench.reports.plots.response_figure`
     when the set of vehicles or signals changes, otherwise only trace data are replaced."""
 
     def __init__(self, gui: Any) -> None:
@@ -245,13 +245,13 @@ plotly.js knows no "RdBu_r" (plotly.py resolves that name only for validated fig
 class StudyPlot:
     """The design study's heatmap: one plotly element, hidden until a study is drawn; the
     figure is plain plotly data (:class:`PreparedFigure`) of
-    :func:`workbench.study.heatmap_data`."""
+    :func:`workbench.batch.study.heatmap_data`."""
 
     def __init__(self, gui: Any) -> None:
         self.handle = gui.add_plotly(_NothingYet(), aspect=0.95,
                                      visible=False)
         self.data: dict | None = None
-        """:func:`workbench.study.heatmap_data` of the figure last sent (None: none)."""
+        """:func:`workbench.batch.study.heatmap_data` of the figure last sent (None: none)."""
         self._spec: dict | None = None
         self.updates = 0
 
@@ -283,7 +283,7 @@ def _ratio_text(v: float | None, status: str | None, running: bool) -> str:
 
 
 def study_figure(view: Any, data: dict, picked: tuple[int, int] | None = None) -> dict:
-    """The heatmap of ``data`` (:func:`workbench.study.heatmap_data` of ``view``) as plotly
+    """The heatmap of ``data`` (:func:`workbench.batch.study.heatmap_data` of ``view``) as plotly
     data: x and y are the study's axes (categories: the values as given), z the benefit
     ratio ours / partner's clipped to [0, :data:`RATIO_CLIP`] and coloured on a span
     symmetric about 1 (blue < 1: the appendage helps; white: a tie), each cell's text its
@@ -323,7 +323,7 @@ def study_figure(view: Any, data: dict, picked: tuple[int, int] | None = None) -
 def study_markdown(view: Any) -> str:
     """What a design study is and what it found: vehicle and controller it varied, its
     axes, cells done, runs and time, and how often the appendage helps or hurts in the
-    metric shown (ties within :data:`workbench.study.BENEFIT_TIE`)."""
+    metric shown (ties within :data:`workbench.batch.study.BENEFIT_TIE`)."""
     rec = view.record
     base = rec.base
     done = len(rec.rows)

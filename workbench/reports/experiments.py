@@ -28,8 +28,8 @@ from typing import Any, Callable
 import static
 from models import ConfigError
 
-from .engine import Result, run
-from .scenario import Scenario
+from ..engine.closed_loop import Result, run
+from ..engine.scenario import Scenario
 
 EXPERIMENT_DIR = static.folder("experiments")
 """Folder of the experiment files, found through the installed package."""

@@ -62,9 +62,9 @@ class PlannerState:
     cover: Any = None
     plan: Any = None
     flight: dict | None = None
-    """``workbench.planning.FlightResult.to_dict()``: ``model`` flew it."""
+    """``workbench.engine.planning.FlightResult.to_dict()``: ``model`` flew it."""
     montecarlo: dict | None = None
-    """``workbench.planning.monte_carlo``'s summary: ``angle_key`` names its angle."""
+    """``workbench.engine.planning.monte_carlo``'s summary: ``angle_key`` names its angle."""
     key: tuple = ()
     """(map, seed, start) the cover was built for (a new one rebuilds it)."""
 

@@ -17,7 +17,7 @@ from typing import Callable
 import planner
 from planner.montecarlo import process_pool
 
-from .. import planning
+from ...engine import planning
 
 GRAPH_3D_MS_GOAL = 500.0
 FLIGHT_3D_RTF_GOAL = 5.0

@@ -3,7 +3,7 @@
 A suite is a folder of scenario files (``.toml``, ``.json``, or the GUI's exported session
 files); the golden result of ``<name>.toml`` is ``<name>.golden.json`` beside it.
 ``workbench regress SUITE_DIR --update`` writes the goldens; without ``--update`` every case
-runs (through :mod:`workbench.batch`, like a sweep) and is compared with its golden:
+runs (through :mod:`workbench.batch.jobs`, like a sweep) and is compared with its golden:
 
 * the scenario must be the one the golden was written from (else the case file changed:
   the golden no longer says anything about it),
@@ -39,8 +39,8 @@ from typing import Any, Callable, Mapping
 
 from models import ConfigError, reject_unknown
 
-from . import batch
-from .scenario import MAX_FILE_BYTES, Scenario
+from . import jobs as batch
+from ..engine.scenario import MAX_FILE_BYTES, Scenario
 
 GOLDEN_SUFFIX = ".golden.json"
 GOLDEN_FORMAT = "appendage-workbench/golden-1"

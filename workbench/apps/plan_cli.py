@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from . import batch
+from ..batch import jobs as batch
 
 
 def add_plan_parser(sub) -> None:
@@ -65,7 +65,7 @@ def _angles(args: argparse.Namespace, angle_state: str) -> list[float] | None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from . import planning
+    from ..engine import planning
 
     omap = planning.load_map(args.map)
     veh, model = planning.vehicles_for(omap, args.model)
@@ -81,7 +81,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(file=sys.stderr)
             print(planning.monte_carlo_table(summary))
         if args.out:
-            from .planning_plots import monte_carlo_figure
+            from ..reports.planning_plots import monte_carlo_figure
 
             _write(Path(args.out), "monte_carlo", summary, monte_carlo_figure(summary))
         if args.json:
@@ -92,7 +92,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                           preset=args.preset, time_limit=args.time_limit)
     data = result.to_dict()
     if args.out:
-        from .planning_plots import flight_figure
+        from ..reports.planning_plots import flight_figure
 
         _write(Path(args.out), "plan", data, flight_figure(result))
     if args.json:

@@ -12,7 +12,7 @@ slack penalty, OSQP tolerances) at the states our A-MPC visited, replayed in ord
 * ``dpp``: one problem with ``cvxpy.Parameter`` for Ad, Bd, dd, x(k), u(k−1), built once
   and re-solved each step (cvxpy's fast path, DPP, warm-started).
 
-Both include the re-linearization in their step time. Run ``python -m workbench.bench.mpc``.
+Both include the re-linearization in their step time. Run ``python -m workbench.apps.bench.mpc``.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """What one browser has set: a scenario (the engine's own plain-data form) plus view and
 planner options. Pure data and checks, no viser: the panels write here, the session runs
-what is here, export writes it out (:mod:`workbench.results`: the document format).
+what is here, export writes it out (:mod:`workbench.engine.results`: the document format).
 
-Defaults come from the engine (:mod:`workbench.defaults`: weights, horizons; Bryson's rule
+Defaults come from the engine (:mod:`workbench.engine.defaults`: weights, horizons; Bryson's rule
 through :func:`workbench.engine.weights`); the shared checks from :mod:`models` (unknown
 keys with a suggestion, whole numbers) and the planner (a map is a shipped name).
 
@@ -22,9 +22,10 @@ import models
 from models import ConfigError, reject_unknown, whole_number
 from models.errors import did_you_mean
 
-from .. import defaults, engine, results, study
-from ..defaults import MPC_CONTROLLERS
-from ..scenario import CONTROLLERS, Scenario, partner_model, transfer
+from ...engine import defaults, closed_loop as engine, results
+from ...batch import study
+from ...engine.defaults import MPC_CONTROLLERS
+from ...engine.scenario import CONTROLLERS, Scenario, partner_model, transfer
 
 CONTROLLER_LABELS: dict[str, str] = {
     "LQR": "lqr", "constrained LQR": "clqr", "MPC": "mpc", "A-MPC": "ampc",
@@ -281,7 +282,7 @@ def default_weights(model_name: str, controller: str) -> tuple[list[float], list
 
 def gui_weights(model_name: str, controller: str) -> tuple[list[float], list[float]] | None:
     """The browser's own (Q, R) where it departs from the engine's defaults (LQR family,
-    :data:`workbench.defaults.GUI_LQR_WEIGHTS`: why there), else None."""
+    :data:`workbench.engine.defaults.GUI_LQR_WEIGHTS`: why there), else None."""
     own = defaults.weights(model_name, controller, browser=True)
     return None if own == defaults.weights(model_name, controller) else own
 
@@ -334,7 +335,7 @@ def has_appendage(model_name: str) -> bool:
 
 def comparison_scenario(scenario: Mapping[str, Any]) -> dict[str, Any]:
     """The comparison vehicle's scenario ("compare vehicles"): an appendage vehicle's
-    conventional partner exactly as a design study flies it (:func:`workbench.study.
+    conventional partner exactly as a design study flies it (:func:`workbench.batch.study.
     partner_of`: :func:`transfer` without the appendage's own parameters, so a loaded
     study cell's appendage mass does not become the bi-rotor's design mass, quirk E1);
     a conventional vehicle's appendage counterpart by :func:`transfer`."""
@@ -346,7 +347,8 @@ def comparison_scenario(scenario: Mapping[str, Any]) -> dict[str, Any]:
 
 # -- the design study ------------------------------------------------------------------------
 STUDY_AXES = study.DESIGN_AXES
-"""What a browser's design study varies, two at a time (:func:`workbench.study.design_study`)."""
+"""What a browser's design study varies, two at a time
+(:func:`workbench.batch.study.design_study`)."""
 STUDY_RANGES: dict[str, FieldRange] = {
     # Up to 2 kg the rotors still hover the appendage bi-rotor with a third of their thrust
     # spare ((M + m) g = 34 N of 2 K_T ω_max² = 51 N); the engine takes up to 1e4.
@@ -371,8 +373,8 @@ DEFAULT_STUDY_METRIC = "x.settling_time"
 def study_metrics(model_name: str) -> tuple[str, ...]:
     """The metrics a design study of ``model_name`` shows as a benefit ratio (ours /
     partner's): settling time, overshoot and steady-state error of the positions and angles
-    both vehicles have, then the thrust summaries (:data:`workbench.study.BENEFIT_STEP`,
-    :data:`~workbench.study.BENEFIT_SUMMARY`); none for a vehicle without a partner."""
+    both vehicles have, then the thrust summaries (:data:`workbench.batch.study.BENEFIT_STEP`,
+    :data:`~workbench.batch.study.BENEFIT_SUMMARY`); none for a vehicle without a partner."""
     conv = models.CONVENTIONAL_OF.get(model_name)
     if conv is None:
         return ()
@@ -527,7 +529,7 @@ def map_metric(metric: str, old_model: str, new_model: str) -> str:
 
 
 def design_study(base: Mapping[str, Any], options: Mapping[str, Any]) -> study.Study:
-    """The :class:`workbench.study.Study` of a browser's design-study options over the
+    """The :class:`workbench.batch.study.Study` of a browser's design-study options over the
     scenario ``base`` (its two axes, their values, with the conventional partner).
 
     Raises
@@ -590,7 +592,7 @@ class StudyRecord:
     base : dict
         The session's scenario the study varied (plain data, as the settings held it).
     rows : list of dict
-        One per finished cell (:func:`slim_row` of :func:`workbench.study.make_row`):
+        One per finished cell (:func:`slim_row` of :func:`workbench.batch.study.make_row`):
         ``point``, ``status``, ``partner.status``, ``<metric>``, ``partner.<metric>``,
         ``benefit.<metric>`` (float, ``inf`` or None).
     complete : bool
@@ -598,7 +600,7 @@ class StudyRecord:
     runs : int
         Engine runs (partners shared by several cells count once).
     wall_time_s : float
-    study : workbench.study.Study
+    study : workbench.batch.study.Study
         The study itself (grid keys, cells' scenarios), rebuilt from the rest on import.
     """
 

@@ -10,8 +10,8 @@ in ``bench_failures``; a figure beyond a promise of the README (:data:`GOALS`) i
 
 The groups live one module each in this package (``dynamics``, ``lqr``, ``mpc``,
 ``planner``, ``gui``, ``load``, ``fuzz``; ``probe`` is the websocket client the load group
-drives the server with) and are imported only when they run: nothing outside ``workbench.bench``
-imports them.
+drives the server with) and are imported only when they run: nothing outside
+``workbench.apps.bench`` imports them.
 """
 
 from __future__ import annotations
@@ -33,14 +33,14 @@ Figures = dict[str, float | None]
 GROUPS: dict[str, str | Callable[..., Figures]] = {
     # "module:function", imported when the group runs: a module that fails to import fails
     # its group with the real cause instead of disappearing from the list.
-    "models": "workbench.bench.dynamics:bench_models",
-    "lqr": "workbench.bench.lqr:bench_lqr",
-    "mpc": "workbench.bench.mpc:bench_all",
-    "planner": "workbench.bench.planner:run",
-    "gui": "workbench.bench.gui:run",
-    "load": "workbench.bench.load:run",
-    "fuzz": "workbench.bench.fuzz:run",
-    "batch": "workbench.bench.batch:run",
+    "models": "workbench.apps.bench.dynamics:bench_models",
+    "lqr": "workbench.apps.bench.lqr:bench_lqr",
+    "mpc": "workbench.apps.bench.mpc:bench_all",
+    "planner": "workbench.apps.bench.planner:run",
+    "gui": "workbench.apps.bench.gui:run",
+    "load": "workbench.apps.bench.load:run",
+    "fuzz": "workbench.apps.bench.fuzz:run",
+    "batch": "workbench.apps.bench.batch:run",
 }
 """Benchmark groups by name; each takes ``log`` and ``quick`` keywords."""
 

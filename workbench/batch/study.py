@@ -1,5 +1,5 @@
 """Design studies: a base scenario, a grid of dotted scenario keys, every combination run
-through the batch runner (:mod:`workbench.batch`), with the conventional partner flown
+through the batch runner (:mod:`workbench.batch.jobs`), with the conventional partner flown
 alongside, rows stored as they finish, and a report of where the appendage helps.
 
 A study file (TOML; ``workbench sweep STUDY.toml --out DIR``)::
@@ -30,7 +30,7 @@ JSON and ``summary.<key>`` for every summary value; with a partner the same pref
 
 The partner
     The conventional vehicle (``models.CONVENTIONAL_OF``) flying the cell's scenario moved
-    over by :func:`workbench.scenario.transfer` (the one rule, the browser's too: controller,
+    over by :func:`workbench.engine.scenario.transfer` (the one rule, the browser's too: controller,
     preset, duration, initial values and references by state name, weights by name,
     limits it has, horizons), without the appendage's own parameters: a parameter of the
     appendage vehicle's equations of motion that the partner's equations do not have
@@ -68,8 +68,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import models
 from models import ConfigError, did_you_mean, reject_unknown
 
-from . import batch
-from .scenario import Scenario, read_file, transfer
+from . import jobs as batch
+from ..engine.scenario import Scenario, read_file, transfer
 
 STUDY_DIR = Path(str(files("static").joinpath("studies")))
 """Folder of the shipped studies (``static/studies/*.toml``), through the package."""

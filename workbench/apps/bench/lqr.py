@@ -11,9 +11,9 @@ from scipy.integrate import solve_ivp
 import models
 from models.plant import ODE_ATOL, ODE_RTOL
 
-from .. import defaults
-from ..engine import setup
-from ..scenario import Scenario
+from ...engine import defaults
+from ...engine.closed_loop import setup
+from ...engine.scenario import Scenario
 from . import Figures, Log, median_time
 
 LQR_SCENARIOS = {

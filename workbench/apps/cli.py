@@ -30,8 +30,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 def _cmd_run(args: argparse.Namespace) -> int:
     from models import ConfigError
 
-    from .engine import run
-    from .scenario import Scenario, scenario_path, shipped_scenarios
+    from ..engine.closed_loop import run
+    from ..engine.scenario import Scenario, scenario_path, shipped_scenarios
 
     if args.list:
         for name in shipped_scenarios():
@@ -53,7 +53,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(result) -> None:
-    from .engine import exceeded
+    from ..engine.closed_loop import exceeded
 
     m = result.model
     over = exceeded(result)
@@ -85,7 +85,7 @@ def _fmt(v) -> str:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import list_experiments, reproduce
+    from ..reports.reproduce import list_experiments, reproduce
 
     if args.list:
         for exp in list_experiments():
@@ -120,9 +120,9 @@ def _runner_options(args: argparse.Namespace) -> tuple[int | None, str | None]:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from . import batch
-    from .study import ResultStore, Study, StudyResult, run_study, study_path, summary_text
-    from .study import write_report
+    from ..batch import jobs as batch
+    from ..batch.study import ResultStore, Study, StudyResult, run_study, study_path, summary_text
+    from ..batch.study import write_report
 
     processes, scheduler = _runner_options(args)
     study = Study.from_file(study_path(args.study))  # every point checked before any runs
@@ -162,8 +162,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_regress(args: argparse.Namespace) -> int:
-    from . import batch
-    from .regress import junit_xml, run_suite, table
+    from ..batch import jobs as batch
+    from ..batch.regress import junit_xml, run_suite, table
 
     processes, scheduler = _runner_options(args)
     shown = batch.TerminalProgress(sys.stderr, unit="cases")
@@ -184,7 +184,7 @@ def _add_runner_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, metavar="N",
                    help="local worker processes (default: the cores here; 0 runs in this "
                    "process)")
-    from .batch import add_scheduler_option
+    from ..batch.jobs import add_scheduler_option
 
     add_scheduler_option(p)
 

@@ -3,7 +3,7 @@ connections.
 
 The workbench runs as its own process (``python -m workbench serve`` on 127.0.0.1, a free
 port), so its resident memory can be read from ``/proc/<pid>/status``. Eight
-:class:`~workbench.bench.probe.Probe` clients connect as browsers would; each one moves its
+:class:`~workbench.apps.bench.probe.Probe` clients connect as browsers would; each one moves its
 session's ``Q·z`` slider (LQR, the default scenario: 5° tilt, 1 m step in x, 10 s) through
 values no other session uses and waits for the result of each change before the next one
 (closed loop, no think time: eight runs always in flight on the server). A result is
@@ -39,7 +39,7 @@ loop), ``load_connect_s``,
 ``load_machine_loadavg`` (before starting: other work on the machine shows in the figures).
 
 ``serve`` runs the engine part of every re-run in two worker processes
-(:mod:`workbench.runner`; ``load_workers_cpu_ms_per_rerun``), the GUI side (figures,
+(:mod:`workbench.engine.runner`; ``load_workers_cpu_ms_per_rerun``), the GUI side (figures,
 messages, playback) in the server's threads. With the engine in the server's threads
 (``serve --engine-processes 0``), the GIL kept the closed loop to about one core and p95
 was 540–640 ms; with the workers, about 250 ms on a quiet machine. When other work already

@@ -118,7 +118,7 @@ class Result:
 
     def write(self, out_dir: str | Path, stem: str = "result") -> list[Path]:
         """Write ``<stem>.json``, ``<stem>.csv`` and a standalone ``<stem>.html`` plot."""
-        from .plots import response_figure
+        from ..reports.plots import response_figure
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

@@ -99,7 +99,7 @@ class WorkbenchApp:
         How long to wait for a browser's localStorage when it connects.
     engine_processes : int
         Worker processes for the engine part of the sessions' re-runs (a
-        :class:`~workbench.runner.EnginePool`, started now, stopped by :meth:`stop`);
+        :class:`~workbench.engine.runner.EnginePool`, started now, stopped by :meth:`stop`);
         0 runs the engine in the sessions' threads (in-process tests).
     """
 
@@ -108,7 +108,7 @@ class WorkbenchApp:
         self.server = server
         self.engine_pool = None
         if engine_processes > 0:
-            from ..runner import EnginePool
+            from ...engine.runner import EnginePool
 
             self.engine_pool = EnginePool(engine_processes)
             self.engine_pool.warm()

@@ -1,0 +1,14 @@
+"""The engine: a scenario in, a result out — the floor every command, batch and app stands on.
+
+Scenarios are read and checked (:mod:`.scenario`), resolved into a plant and a controller
+and flown (:mod:`.closed_loop`), judged (:mod:`.metrics`), stored and read back
+(:mod:`.results`); :mod:`.runner` flies them in worker processes, :mod:`.planning` flies the
+motion planner. Imports no plotting and nothing of the floors above (batch, reports, apps).
+"""
+
+from .closed_loop import (EXCEEDED, Result, Setup, exceeded, input_bounds, operating_bounds, run,
+                          setup, violations, weights)
+from .scenario import CONTROLLERS, Scenario
+
+__all__ = ["CONTROLLERS", "EXCEEDED", "Result", "Scenario", "Setup", "exceeded", "input_bounds",
+           "operating_bounds", "run", "setup", "violations", "weights"]
