@@ -144,7 +144,7 @@ def test_benefit_is_ours_over_the_partners_with_the_rules_for_missing_figures():
 def test_the_summary_keys_a_study_offers_are_the_engines():
     for name in models.NAMES:
         r = run(Scenario(model=name, duration=0.2))
-        assert tuple(r.summary) == st._summary_keys(name), name
+        assert tuple(r.summary) == st.summary_keys(name), name
         for state, metrics in r.metrics.items():
             extra = st.DEGREE_METRICS if r.model.is_angle(state) else ()
             assert tuple(metrics) == st.STEP_METRICS + extra, (name, state)

@@ -479,6 +479,42 @@ def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
     return out
 
 
+def partner_of(scenario: Mapping[str, Any]) -> dict[str, Any]:
+    """The conventional partner's scenario of an appendage vehicle's scenario (plain data,
+    normalised by :meth:`Scenario.from_dict`): what a design study's partner flies and the
+    browser's comparison vehicle, so that a study cell loaded into the vehicle view is
+    compared with the very partner its benefit was computed against.
+
+    The partner is the conventional vehicle (``models.CONVENTIONAL_OF``) flying the
+    scenario moved over by :func:`transfer` (controller, preset, duration, initial values
+    and references by state name, weights by name, limits it has, horizons), without the
+    appendage's own parameters: a parameter of the appendage vehicle's equations of motion
+    that the partner's equations do not have (``m``, ``l``, ``h``, ``joint_reaction``) is
+    dropped, even where the partner carries a parameter of that name for another purpose
+    (the bi-rotor's ``m`` is the thesis' design-mass quirk E1: its controller is designed
+    on M + m of Table 4.1). The scenario's name and description are not carried over.
+
+    Raises
+    ------
+    ConfigError
+        ``model`` when the vehicle has no conventional partner.
+    """
+    model = scenario.get("model", "birotor_appendage")
+    conventional = models.CONVENTIONAL_OF.get(model)
+    if conventional is None:
+        raise ConfigError("model", f"{model} has no conventional partner (partners exist "
+                          f"for {', '.join(models.CONVENTIONAL_OF)})")
+    data = transfer(scenario, conventional)
+    appendage_own = (set(models.SPECS[model].eom_params)
+                     - set(models.SPECS[conventional].eom_params))
+    params = {k: v for k, v in data.pop("params", {}).items() if k not in appendage_own}
+    if params:
+        data["params"] = params
+    data.pop("name", None)
+    data.pop("description", None)
+    return Scenario.from_dict(data).to_dict()
+
+
 def partner_model(model_name: str) -> str:
     """The vehicle a model is compared with: conventional ↔ with appendage."""
     for app, conv in models.CONVENTIONAL_OF.items():
