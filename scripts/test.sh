@@ -1,15 +1,21 @@
 #!/usr/bin/env bash
 # Set up a virtual environment with the project and its test extra (and Debian's chromium
-# for the browser test), then run the whole suite.
+# and nginx for the browser and remote-access tests), then run the whole suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if ! command -v chromium >/dev/null 2>&1; then
+# Debian packages the tests use: chromium for the browser tests (Playwright's own browser
+# download fails on these machines; Debian's chromium works), nginx and openssl for the
+# remote-access tests (scripts/serve-remote.sh).
+missing=()
+command -v chromium >/dev/null 2>&1 || missing+=(chromium)
+{ command -v nginx || [ -x /usr/sbin/nginx ]; } >/dev/null 2>&1 || missing+=(nginx)
+command -v openssl >/dev/null 2>&1 || missing+=(openssl)
+if [ ${#missing[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
-    # Playwright's own browser download fails on these machines; Debian's chromium works.
     DEBIAN_FRONTEND=noninteractive apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
   else
-    echo "note: chromium not found; install Debian's 'chromium' for the browser test" >&2
+    echo "note: ${missing[*]} not found; install Debian's ${missing[*]} for the browser and remote-access tests" >&2
   fi
 fi
 . scripts/venv.sh

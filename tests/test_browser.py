@@ -12,98 +12,18 @@ from __future__ import annotations
 
 import contextlib
 import os
-import shutil
 import time
 from pathlib import Path
 from typing import Any, Iterator
 
-import pytest
-
+from browser_support import (ARGS, CHROMIUM, METRICS, OUT, PLOT_DATA, PLOTLY_LOG, TIMEOUT_MS,
+                             number_box, plotly_log, require_browser, script_errors,
+                             wait_until)
 from workbench.apps.gui.settings import Settings
-
-CHROMIUM = os.environ.get("WORKBENCH_CHROMIUM", "/usr/bin/chromium")
-ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        "--no-first-run"]
-TIMEOUT_MS = 60_000
-OUT = Path(__file__).resolve().parents[1] / "test-output"
-
-
-def _require_browser():
-    missing = []
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        missing.append("the playwright package (pip install playwright)")
-        sync_playwright = None
-    if not (Path(CHROMIUM).exists() or shutil.which(CHROMIUM)):
-        missing.append(f"chromium at {CHROMIUM} (apt-get install chromium)")
-    if missing:
-        why = "browser test needs " + " and ".join(missing)
-        if os.environ.get("CI"):
-            pytest.fail(why)
-        pytest.skip(why)
-    return sync_playwright
-
-
-def _number_box(page, label: str):
-    """The number text box beside a slider, found from the slider's label."""
-    return page.locator(f"xpath=//label[normalize-space(text())='{label}']"
-                        "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
-                        "//input[contains(@class,'NumberInput-input')]").first
-
-
-PLOT_DATA = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
-    .map(gd => JSON.stringify((gd.data || []).map(d => d.y))).join('|')"""
-
-
-METRICS = """() => Array.from(document.querySelectorAll('table'))
-    .filter(t => t.textContent.includes('overshoot')).map(t => t.textContent).join('|')"""
-
-
-PLOTLY_LOG = """(() => { let P; window.__plotlyLog = [];
-  Object.defineProperty(window, 'Plotly', { configurable: true, get() { return P; },
-    set(v) { P = v; for (const name of ['purge', 'react', 'newPlot']) { const f = v[name];
-      v[name] = function (gd, ...a) {
-        window.__plotlyLog.push([performance.now() | 0, name, !!(gd && gd.isConnected),
-                                 (a[1] && a[1].height) | 0, (a[0] || []).length]);
-        return f.call(this, gd, ...a); }; } } }); })()"""
-"""Installed before the page loads: a log of plotly.js calls (time ms, call, node attached,
-height, traces), printed when a test finds a script error."""
-
-
-def _plotly_log(page) -> list:
-    try:
-        return page.evaluate("() => window.__plotlyLog")
-    except Exception as exc:  # the page is gone; the error list still speaks
-        return [repr(exc)]
-
-
-UPSTREAM_PURGE_RACE = "reading '_redrawFromAutoMarginCount'"
-"""viser's client draws a plot (Plotly.react) while the page is still laying out its docked
-panels, then remounts the panel and purges the old node; plotly.js's draw of that node is
-still pending and throws this on the detached node. The remounted plot draws normally."""
-
-
-def script_errors(errors: list[str], log: list) -> list[str]:
-    """The page errors, less the upstream purge race — and that only when the plotly log
-    shows it: a detached node purged, and a later draw of the full figure (height > 0)."""
-    purged = [i for i, e in enumerate(log) if e[1] == "purge" and e[2] is False]
-    redrawn = bool(purged) and any(e[1] == "react" and e[2] and e[3] > 0
-                                   for e in log[purged[0]:])
-    return [e for e in errors if not (redrawn and UPSTREAM_PURGE_RACE in e)]
-
-
-def _wait_until(predicate, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.1)
 
 
 def test_slider_change_in_the_browser_brings_a_new_result():
-    sync_playwright = _require_browser()
+    sync_playwright = require_browser()
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
     from workbench.apps.server import start
@@ -123,12 +43,12 @@ def test_slider_change_in_the_browser_brings_a_new_result():
                 other = browser.new_context(viewport={"width": 480, "height": 360}).new_page()
                 other.set_default_timeout(TIMEOUT_MS)
                 page.goto(url)
-                _wait_until(lambda: app.live_sessions(), 60, "the first browser's session")
+                wait_until(lambda: app.live_sessions(), 60, "the first browser's session")
                 (session,) = app.live_sessions()
                 other.goto(url)
                 page.locator('canvas[data-engine^="three.js"]').first.wait_for(
                     state="attached", timeout=TIMEOUT_MS)
-                _wait_until(lambda: len([s for s in app.live_sessions() if s.runs_done]) >= 2,
+                wait_until(lambda: len([s for s in app.live_sessions() if s.runs_done]) >= 2,
                             60, "both browsers' first runs")
                 second = next(s for s in app.live_sessions() if s is not session)
                 # Pause playback (each run plays once): software WebGL redraws every
@@ -139,17 +59,17 @@ def test_slider_change_in_the_browser_brings_a_new_result():
                                                                                 timeout=5000)
                     except PlaywrightTimeout:
                         pass  # it has finished playing meanwhile
-                _wait_until(lambda: not session.playback.playing, 30, "playback to stop")
+                wait_until(lambda: not session.playback.playing, 30, "playback to stop")
                 page.wait_for_function(f"() => ({PLOT_DATA})().length > 10",
                                        timeout=TIMEOUT_MS)
                 page.wait_for_function(f"() => ({METRICS})().length > 0", timeout=TIMEOUT_MS)
                 plot_before, metrics_before = page.evaluate(PLOT_DATA), page.evaluate(METRICS)
                 second_runs = second.runs_done
 
-                box = _number_box(page, "Q·x")
+                box = number_box(page, "Q·x")
                 box.fill("-0.5")  # log₁₀ weight: Q[x] = 0.316
                 box.press("Enter")
-                _wait_until(lambda: session.result is not None
+                wait_until(lambda: session.result is not None
                             and abs(session.result.Q[0, 0] - 10 ** -0.5) < 1e-3, 30,
                             "the engine to re-run with the new weight")
                 page.wait_for_function(f"before => ({PLOT_DATA})() !== before", arg=plot_before,
@@ -162,8 +82,8 @@ def test_slider_change_in_the_browser_brings_a_new_result():
                 # the other session keeps its own (default) weights
                 assert (second.settings.scenario.get("weights")
                         == Settings().scenario.get("weights"))
-                assert _number_box(other, "Q·x").input_value() == "0"
-                assert _number_box(page, "Q·x").input_value() == "-0.5"
+                assert number_box(other, "Q·x").input_value() == "0"
+                assert number_box(page, "Q·x").input_value() == "-0.5"
             finally:
                 browser.close()
     finally:
@@ -178,7 +98,7 @@ def _one_page(kind: str, *, height: int, **serve: Any) -> Iterator[tuple[Any, An
     one page on it, logging plotly.js calls; yields (app, the page's session, page, the
     screenshot's path). Afterwards the page's script errors (less the logged upstream race)
     fail the test, and so does a missing screenshot."""
-    sync_playwright = _require_browser()
+    sync_playwright = require_browser()
 
     from workbench.apps.server import start
 
@@ -197,10 +117,10 @@ def _one_page(kind: str, *, height: int, **serve: Any) -> Iterator[tuple[Any, An
                 page.on("pageerror", lambda exc: errors.append(str(exc)))
                 page.add_init_script(PLOTLY_LOG)
                 page.goto(url)
-                _wait_until(lambda: app.live_sessions(), 60, "the browser's session")
+                wait_until(lambda: app.live_sessions(), 60, "the browser's session")
                 (session,) = app.live_sessions()
                 yield app, session, page, shot
-                log = _plotly_log(page)
+                log = plotly_log(page)
             finally:
                 browser.close()
     finally:
@@ -215,7 +135,7 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
     [x, y, z] start/goal boxes appear, Run plan flies the quadrotor, and the page draws the
     batched node mesh, screen-width lines and the vehicle without a script error."""
     with _one_page("3d", height=720) as (app, session, page, shot):
-        _wait_until(lambda: session.runs_done and session.planner.plan is not None,
+        wait_until(lambda: session.runs_done and session.planner.plan is not None,
                     60, "the first run and graph")
         # the folder's title (not the scene button or the results tab)
         page.locator("xpath=//div[contains(@class,'mantine-Paper-root')]"
@@ -224,11 +144,11 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
                      "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
                      "//input").first.click()
         page.get_by_role("option", name="wall_window").click()
-        _wait_until(lambda: session.planner.omap.dim == 3, 30, "the 3-D map's graph")
+        wait_until(lambda: session.planner.omap.dim == 3, 30, "the 3-D map's graph")
         page.locator("xpath=//label[normalize-space(text())='start (x, y, z)']"
                      ).wait_for(state="visible")
         page.get_by_role("button", name="Run plan (A-MPC flight)").click()
-        _wait_until(lambda: session.planner.flight is not None, 60, "the flight")
+        wait_until(lambda: session.planner.flight is not None, 60, "the flight")
         assert session.planner.flight["model"] == "quadrotor_appendage"
         page.wait_for_timeout(2000)  # a few frames of playback
         page.screenshot(path=str(shot))
@@ -247,11 +167,11 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
     flies beside its partner (compare on), without a script error."""
     # engine_processes=1: in worker processes, as `serve` runs it
     with _one_page("study", height=900, engine_processes=1) as (app, session, page, shot):
-        _wait_until(lambda: session.runs_done, 60, "the first run")
+        wait_until(lambda: session.runs_done, 60, "the first run")
         page.get_by_role("tab", name="Design study").click()
         remote = app.engine_pool.remote_runs
         page.get_by_role("button", name="Run design study").click()
-        _wait_until(lambda: session.study is not None and session.study.complete, 60,
+        wait_until(lambda: session.study is not None and session.study.complete, 60,
                     "the design study")
         assert len(session.study.rows) == 16, session.message
         assert app.engine_pool.remote_runs >= remote + session.study.runs
@@ -260,10 +180,10 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
                      "'cell: appendage mass (kg)']/ancestor::div[contains(@class,"
                      "'mantine-Flex-root')][1]//input").first.click()
         page.get_by_role("option", name="0.5", exact=True).click()
-        _wait_until(lambda: session.panels.study_pick[0].value == "0.5", 30,
+        wait_until(lambda: session.panels.study_pick[0].value == "0.5", 30,
                     "the picked cell")
         page.get_by_role("button", name="Load this case (with its partner)").click()
-        _wait_until(lambda: session.partner is not None
+        wait_until(lambda: session.partner is not None
                     and session.result.scenario.params == {"m": 0.5}, 60,
                     "the cell and its partner")
         assert session.settings.compare
