@@ -1,28 +1,21 @@
 """Monte Carlo batches: many independent flights through a replaceable executor.
 
-Any ``concurrent.futures.Executor`` works — a process pool here, or for a cluster e.g.
+Any ``concurrent.futures.Executor`` works — the workbench's process pool
+(``workbench.engine.pool``), a thread pool, or for a cluster e.g.
 ``distributed.Client(...).get_executor()`` — because each case is a plain dict handed to
-a top-level (picklable) function.
+a top-level (picklable) function. The caller makes the executor and shuts it down; the
+planner starts no processes of its own.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import threading
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 from typing import Any, Callable, Iterable, Sequence
 
 
-def process_pool(processes: int) -> ProcessPoolExecutor:
-    """A pool whose workers start clean (forkserver), so a multi-threaded caller such as
-    the GUI server can use it safely."""
-    methods = multiprocessing.get_all_start_methods()
-    ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    return ProcessPoolExecutor(max_workers=processes, mp_context=ctx)
-
-
 def run_batch(task: Callable[[dict], dict], cases: Sequence[dict], *,
-              executor: Executor | None = None, processes: int = 1,
+              executor: Executor | None = None,
               cancel: threading.Event | None = None,
               progress: Callable[[int, int], None] | None = None) -> list[dict]:
     """``task(case)`` for every case, in case order.
@@ -30,8 +23,8 @@ def run_batch(task: Callable[[dict], dict], cases: Sequence[dict], *,
     Parameters
     ----------
     executor
-        Used as given (and not shut down). Without one, ``processes`` > 1 starts a
-        process pool for this batch; 1 runs in this process.
+        Used as given (and not shut down); without one the cases run in this process, one
+        after the other.
     cancel
         Set it to stop submitting and drop pending cases; the finished ones are returned.
     progress
@@ -39,7 +32,7 @@ def run_batch(task: Callable[[dict], dict], cases: Sequence[dict], *,
     """
     total = len(cases)
     results: list[dict | None] = [None] * total
-    if executor is None and processes <= 1:
+    if executor is None:
         for i, case in enumerate(cases):
             if cancel is not None and cancel.is_set():
                 break
@@ -47,23 +40,19 @@ def run_batch(task: Callable[[dict], dict], cases: Sequence[dict], *,
             if progress:
                 progress(i + 1, total)
         return [r for r in results if r is not None]
-    own = executor is None
-    pool = process_pool(processes) if own else executor
+    futures = {executor.submit(task, case): i for i, case in enumerate(cases)}
+    done = 0
     try:
-        futures = {pool.submit(task, case): i for i, case in enumerate(cases)}
-        done = 0
         for fut in as_completed(futures):
             results[futures[fut]] = fut.result()
             done += 1
             if progress:
                 progress(done, total)
             if cancel is not None and cancel.is_set():
-                for f in futures:
-                    f.cancel()
                 break
-    finally:
-        if own:
-            pool.shutdown(wait=True, cancel_futures=True)
+    finally:  # cancelled, or a case raised: what has not started does not start
+        for f in futures:
+            f.cancel()
     return [r for r in results if r is not None]
 
 

@@ -110,6 +110,15 @@ def test_a_wheel_installed_outside_the_checkout_works(tmp_path):
     assert where.returncode == 0, where.stderr
     assert all(line.startswith(str(venv)) for line in where.stdout.split()), where.stdout
 
+    research = elsewhere / "research"  # a user's project with its own models/ package
+    (research / "models").mkdir(parents=True)
+    (research / "models" / "__init__.py").write_text("")
+    clash = subprocess.run(["python", "-c", "import workbench.engine"], cwd=research, env=env,
+                           capture_output=True, text=True, timeout=60)
+    assert clash.returncode != 0
+    assert (f"{research / 'models'} shadows the workbench's own package 'models' "
+            f"({venv}") in clash.stderr.splitlines()[-1], clash.stderr
+
     listed = workbench("reproduce", "--list")
     assert listed.returncode == 0, listed.stderr
     ids = [line.split()[0] for line in listed.stdout.splitlines()]

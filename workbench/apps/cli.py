@@ -43,7 +43,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scn = Scenario.from_file(scenario_path(args.scenario))
     result = run(scn)
     if args.out:
-        for path in result.write(args.out, stem=Path(args.scenario).stem):
+        from ..reports.plots import write_result
+
+        for path in write_result(result, args.out, stem=Path(args.scenario).stem):
             print(f"wrote {path}", file=sys.stderr)
     if args.json:
         print(result.to_json())

@@ -6,9 +6,10 @@ through it, and so can the browser's design-study panel.
 
 :func:`executor`
     The factory: a :class:`BatchExecutor` over a local process pool (``processes`` ≥ 1,
-    forkserver workers with one BLAS thread each), this process (``processes`` 0: one
-    thread, for debugging) or a Dask scheduler (``scheduler="tcp://HOST:PORT"``: the
-    user's ``dask scheduler`` / ``dask worker``; the scheduling is Dask's own). It is a
+    :func:`workbench.engine.pool.process_pool`: forkserver workers with one BLAS thread
+    each), this process (``processes`` 0: one thread, for debugging) or a Dask scheduler
+    (``scheduler="tcp://HOST:PORT"``: the user's ``dask scheduler`` / ``dask worker``; the
+    scheduling is Dask's own). It is a
     plain ``concurrent.futures.Executor``, so anything that takes one (``planning.
     monte_carlo(executor=...)``) takes it.
 :func:`run_jobs`
@@ -25,7 +26,6 @@ through it, and so can the browser's design-study panel.
 from __future__ import annotations
 
 import atexit
-import multiprocessing
 import os
 import re
 import threading
@@ -48,7 +48,10 @@ CONNECT_TIMEOUT_S = 10.0
 CLUSTER_HINT = ("needs the optional 'cluster' extra (Dask distributed): "
                 "pip install 'appendage-workbench[cluster]'")
 PRELOAD = ("workbench.engine.closed_loop", "workbench.engine.mpc_setup")
-"""Modules the forkserver imports before it forks the local workers."""
+"""Modules the forkserver imports before it forks the local workers (with the engine imported
+there once, a new pool, or one replacing a pool a dead worker broke, starts in milliseconds;
+effective only for a forkserver not started yet: whoever starts it decides), and each worker
+before its first job."""
 POLL_S = 0.1
 """How often a waiting batch looks at its cancel event."""
 
@@ -62,22 +65,6 @@ def default_processes() -> int:
 
 
 # -- worker side -----------------------------------------------------------------------------
-def _init_local_worker(owner: int) -> None:
-    """Local pool initializer: ignore Ctrl-C (the terminal sends it to the whole process
-    group; the parent stops the batch), one BLAS thread, exit with the owner, engine
-    imported once."""
-    import signal
-
-    from ..engine import runner
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    for var in runner.THREAD_VARS:
-        os.environ[var] = "1"
-    threading.Thread(target=runner._watch_owner, args=(owner,), name="batch-owner-watch",
-                     daemon=True).start()
-    from ..engine import closed_loop as engine, mpc_setup  # noqa: F401
-
-
 def _probe() -> dict[str, Any]:
     """What a worker runs before the batch: proof that it imports the project."""
     import workbench
@@ -174,19 +161,9 @@ class BatchExecutor(Executor):
             return self._client.get_executor(pure=False)
         if self.kind == "inline":
             return ThreadPoolExecutor(max_workers=1, thread_name_prefix="batch-inline")
-        from ..engine import runner
+        from ..engine.pool import process_pool
 
-        methods = multiprocessing.get_all_start_methods()
-        ctx = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-        if ctx.get_start_method() == "forkserver":
-            # Workers fork from the forkserver: with the engine imported there once, a new
-            # pool (or one replacing a pool a dead worker broke) starts in milliseconds
-            # instead of an import of numpy, scipy, control and the models per worker.
-            # Effective only for a forkserver not started yet (whoever starts it decides).
-            ctx.set_forkserver_preload(list(PRELOAD))
-            runner._ensure_forkserver()  # started with one BLAS thread in its environment
-        return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx,
-                                   initializer=_init_local_worker, initargs=(os.getpid(),))
+        return process_pool(self.workers, preload=PRELOAD)
 
     def describe(self) -> str:
         """One line for the terminal: where the jobs run."""
@@ -232,13 +209,9 @@ class BatchExecutor(Executor):
             self._shutdown = True
             inner = self._inner
         if isinstance(inner, ProcessPoolExecutor):
-            processes = list((getattr(inner, "_processes", None) or {}).values())
-            inner.shutdown(wait=False, cancel_futures=True)
-            for proc in processes:  # a 60 s NMPC run would otherwise hold the exit
-                if proc.is_alive():
-                    proc.terminate()
-            for proc in processes:
-                proc.join(timeout=5)
+            from ..engine.pool import stop_now
+
+            stop_now(inner)  # a 60 s NMPC run would otherwise hold the exit
         else:
             inner.shutdown(wait=False)
         self._close_client()

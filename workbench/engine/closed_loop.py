@@ -9,7 +9,6 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -115,20 +114,6 @@ class Result:
         for t, x, u in zip(self.sim.t, self.sim.x, self.sim.u):
             w.writerow([f"{t:.6g}", *(f"{v:.10g}" for v in x), *(f"{v:.10g}" for v in u)])
         return buf.getvalue()
-
-    def write(self, out_dir: str | Path, stem: str = "result") -> list[Path]:
-        """Write ``<stem>.json``, ``<stem>.csv`` and a standalone ``<stem>.html`` plot."""
-        from ..reports.plots import response_figure
-
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        paths = [out / f"{stem}.json", out / f"{stem}.csv", out / f"{stem}.html"]
-        paths[0].write_text(self.to_json(indent=1))
-        paths[1].write_text(self.to_csv())
-        response_figure([self], title=self.scenario.name or self.model.title).write_html(
-            paths[2], include_plotlyjs=True, full_html=True)
-        return paths
-
 
 def _floats(a: np.ndarray) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in np.asarray(a, float)]

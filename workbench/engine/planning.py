@@ -29,6 +29,7 @@ from planner.motion import DEFAULT_NOISE, FlightSettings, InputNoise, StateAxes,
 from planner.montecarlo import run_batch, summarize
 
 from . import defaults
+from .pool import pool_for
 
 PLANNER_MODELS = ("birotor_appendage", "birotor")
 """The vehicles that fly planar maps (the first is the default)."""
@@ -345,6 +346,10 @@ def monte_carlo(map_ref: Any, *, runs: int = 100,
     :data:`MONTE_CARLO_ANGLES` / :data:`MONTE_CARLO_ANGLES_3D`; default noise:
     :func:`default_noise`. The summary's ``angle_key`` names the angle column
     (``theta1_deg`` or ``theta_deg``).
+
+    The flights run through ``executor`` (used as given, not shut down); without one,
+    ``processes`` > 1 flies them in a pool of that many workers for this batch
+    (:func:`.pool.pool_for`), 1 in this process.
     """
     omap = load_map(map_ref)
     veh, model = vehicles_for(omap, model)
@@ -361,8 +366,13 @@ def monte_carlo(map_ref: Any, *, runs: int = 100,
               "model": model, "preset": preset, "time_limit": time_limit}
              for j, a in enumerate(angles) for i in range(runs)]
     start = time.perf_counter()
-    results = run_batch(_fly_case, cases, executor=executor, processes=processes,
-                        cancel=cancel, progress=progress)
+    if executor is None and processes > 1:
+        with pool_for(processes) as pool:
+            results = run_batch(_fly_case, cases, executor=pool, cancel=cancel,
+                                progress=progress)
+    else:
+        results = run_batch(_fly_case, cases, executor=executor, cancel=cancel,
+                            progress=progress)
     wall = time.perf_counter() - start
     key = f"{veh.angle_state}_deg"
     return {"map": omap.to_dict(), "dimension": omap.dim, "model": model, "preset": preset,

@@ -28,17 +28,13 @@ failures of the pool
     A dead worker (``BrokenProcessPool``), a pool that was closed meanwhile, or no free
     slot: that call runs in the calling process, and the next call starts a fresh pool.
 
-Worker processes run BLAS/OpenMP with one thread (one engine run per core, no
-oversubscription): the thread counts must be in the environment before numpy loads, which
-unpickling the initializer already does (``workbench`` imports the engine), so the pool
-starts the forkserver with them set (the workers fork from it). A forkserver someone else
-started first (a planner batch) keeps its environment; the workers then set the variables
-only for what they start themselves.
+The workers come from :func:`.pool.process_pool` (forkserver, one BLAS thread, an exit
+with the owner, Ctrl-C ignored); each imports the engine and builds the generated dynamics
+modules before its first run.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import pickle
 import threading
@@ -47,14 +43,14 @@ from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from typing import TYPE_CHECKING, Any, Callable, Mapping
 
+from .pool import context, process_pool, worker_pids
+
 if TYPE_CHECKING:
     from .closed_loop import Result
     from .scenario import Scenario
 
 POLL_S = 0.02
 """How often a waiting caller forwards cancel and progress."""
-THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
-               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 
 
 # -- the worker side -----------------------------------------------------------------------
@@ -62,19 +58,10 @@ _cancel_flags: Any = None
 _progress: Any = None
 
 
-def _init_worker(cancel_flags: Any, progress: Any, owner: int) -> None:
-    """Worker initializer: one thread per BLAS, shared slots, a watch on the owner
-    process, engine imported."""
+def _init_worker(cancel_flags: Any, progress: Any) -> None:
+    """Worker initializer (after :mod:`.pool`'s common set-up): the shared slots, the engine
+    imported and the generated dynamics modules built."""
     global _cancel_flags, _progress
-    import signal
-
-    # Ctrl-C in a terminal reaches the whole process group: the server stops its pool,
-    # the workers must not die mid-job with a traceback each.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_watch_owner, args=(owner,), name="engine-owner-watch",
-                     daemon=True).start()
-    for var in THREAD_VARS:
-        os.environ[var] = "1"
     _cancel_flags, _progress = cancel_flags, progress
     import controllers  # noqa: F401
     import models
@@ -83,22 +70,6 @@ def _init_worker(cancel_flags: Any, progress: Any, owner: int) -> None:
 
     for name in models.SPECS:  # the generated dynamics modules
         models.get(name)
-
-
-def _watch_owner(owner: int, period_s: float = 1.0) -> None:
-    """Exit when the process that owns the pool is gone (killed without closing it): a
-    worker holds its own end of the job queue and would otherwise wait forever (and
-    keep the forkserver alive)."""
-    import time
-
-    while True:
-        time.sleep(period_s)
-        try:
-            os.kill(owner, 0)
-        except ProcessLookupError:
-            os._exit(0)
-        except PermissionError:  # the pid was reused by another user's process
-            os._exit(0)
 
 
 class _SlotCancel:
@@ -203,27 +174,6 @@ def _unpack_error(info: Mapping[str, Any]) -> BaseException:
 
 
 # -- the caller side -----------------------------------------------------------------------
-_env_lock = threading.Lock()
-
-
-def _ensure_forkserver() -> None:
-    """Start multiprocessing's forkserver (if it is not running) with one BLAS thread in
-    its environment; this process's own environment is restored at once."""
-    from multiprocessing import forkserver
-
-    with _env_lock:
-        saved = {var: os.environ.get(var) for var in THREAD_VARS}
-        os.environ.update({var: "1" for var in THREAD_VARS})
-        try:
-            forkserver.ensure_running()
-        finally:
-            for var, value in saved.items():
-                if value is None:
-                    os.environ.pop(var, None)
-                else:
-                    os.environ[var] = value
-
-
 class EnginePool:
     """``engine.run`` in ``processes`` worker processes (forkserver: clean workers, safe
     from a multi-threaded server).
@@ -240,9 +190,7 @@ class EnginePool:
     def __init__(self, processes: int = 2, *, slots: int = 64) -> None:
         if processes < 1:
             raise ValueError(f"processes must be >= 1, got {processes}")
-        methods = multiprocessing.get_all_start_methods()
-        self._ctx = multiprocessing.get_context(
-            "forkserver" if "forkserver" in methods else "spawn")
+        self._ctx = context()
         self.processes = int(processes)
         self._cancel_flags = self._ctx.RawArray("b", slots)
         self._progress = self._ctx.RawArray("d", slots)
@@ -262,12 +210,9 @@ class EnginePool:
             if self._closed:
                 return None
             if self._executor is None:
-                if self._ctx.get_start_method() == "forkserver":
-                    _ensure_forkserver()
-                self._executor = ProcessPoolExecutor(
-                    max_workers=self.processes, mp_context=self._ctx,
-                    initializer=_init_worker,
-                    initargs=(self._cancel_flags, self._progress, os.getpid()))
+                self._executor = process_pool(
+                    self.processes, initializer=_init_worker,
+                    initargs=(self._cancel_flags, self._progress))
             return self._executor
 
     def warm(self) -> None:
@@ -282,9 +227,7 @@ class EnginePool:
 
     def worker_pids(self) -> list[int]:
         """The pids of the live worker processes (tests, bench)."""
-        pool = self._executor
-        procs = getattr(pool, "_processes", None) or {}
-        return [p.pid for p in list(procs.values()) if p.is_alive()]
+        return worker_pids(self._executor)
 
     def _discard(self, pool: ProcessPoolExecutor) -> None:
         """Forget a broken pool; the next call starts a new one."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -15,6 +16,21 @@ PALETTE = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e
 
 def _label(result) -> str:
     return result.scenario.name or f"{result.model.name} ({result.model.preset})"
+
+
+def write_result(result, out_dir: str | Path, stem: str = "result") -> list[Path]:
+    """Write an engine :class:`~workbench.engine.closed_loop.Result` as ``<stem>.json``
+    (:meth:`~workbench.engine.closed_loop.Result.to_json`), ``<stem>.csv`` and a standalone
+    ``<stem>.html`` plot (:func:`response_figure`, plotly included) into ``out_dir``
+    (created if missing): what ``workbench run --out`` writes. Returns the three paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / f"{stem}.json", out / f"{stem}.csv", out / f"{stem}.html"]
+    paths[0].write_text(result.to_json(indent=1))
+    paths[1].write_text(result.to_csv())
+    response_figure([result], title=result.scenario.name or result.model.title).write_html(
+        paths[2], include_plotlyjs=True, full_html=True)
+    return paths
 
 
 def response_figure(results: Sequence, *, states: Sequence[str] | None = None,

@@ -15,9 +15,9 @@ import time
 from typing import Callable
 
 import planner
-from planner.montecarlo import process_pool
 
 from ...engine import planning
+from ...engine.pool import process_pool
 
 GRAPH_3D_MS_GOAL = 500.0
 FLIGHT_3D_RTF_GOAL = 5.0
