@@ -12,13 +12,18 @@ Knows models, never a GUI. :func:`simulate` closes the loop around a :class:`mod
 """
 
 from .lqr import LQR, lqr_gain
-from .mpc import MODES, MPC, PRESET_MPC_CHANGES, THESIS_MPC, Plan, mpc_tuning, thesis_mpc
+from .modes import MPC_MODES
+from .mpc import MPC, Plan, thesis_mpc
 from .prediction import rk4_linearize, zoh_affine
 from .simulate import (Cancelled, ContinuousController, Controller, SampledController, SimResult,
                        simulate)
+from .tuning import PRESET_MPC_CHANGES, THESIS_MPC, mpc_tuning
 from .weights import bryson, check_weights, diagonal, scaled, spans
 
-__all__ = ["Cancelled", "ContinuousController", "Controller", "LQR", "MODES", "MPC",
+MODES = MPC_MODES
+"""The earlier name of :data:`MPC_MODES`, kept because it is a public export."""
+
+__all__ = ["Cancelled", "ContinuousController", "Controller", "LQR", "MODES", "MPC", "MPC_MODES",
            "PRESET_MPC_CHANGES", "Plan", "SampledController", "SimResult", "THESIS_MPC", "bryson",
            "check_weights", "diagonal", "lqr_gain", "mpc_tuning", "rk4_linearize", "scaled",
            "simulate", "spans", "thesis_mpc", "zoh_affine"]

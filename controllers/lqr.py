@@ -2,13 +2,17 @@
 
 The law is regulation about a set point, u = u_e − K (x − x_ref), with u_e the plant's
 hover trim (thesis-notes §11.1).
+
+The gains are python-control's, imported when a design runs: python-control loads matplotlib,
+which a command that designs nothing (``workbench --help``) or a run that flies only MPC
+does not need. For the same reason the MPC's fallback gain is :func:`care_gain` — the same
+continuous Riccati solution from SciPy, which python-control itself calls.
 """
 
 from __future__ import annotations
 
-
-import control as ct
 import numpy as np
+from scipy.linalg import solve_continuous_are
 
 from models import ConfigError, zoh
 
@@ -29,6 +33,8 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         If given, design a discrete LQR (DARE) on the ZOH model with this sample time (s).
     """
     check_weights(Q, R)
+    import control as ct  # a design-time library: see the module doc
+
     try:
         if Ts:
             d = zoh(A, B, Ts)
@@ -36,9 +42,42 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
         else:
             K, _, _ = ct.lqr(A, B, Q, R)
     except Exception as exc:  # python-control raises several types for a failed Riccati solve
-        raise ConfigError("weights", "no stabilizing LQR gain exists for these weights "
-                          f"(the design is not stabilizable/detectable: {exc})") from None
-    K = np.asarray(K)
+        raise _no_gain(exc) from None
+    return _stabilizing(np.asarray(K), A, B, Ts)
+
+
+def care_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The continuous gain of :func:`lqr_gain` (``Ts`` None) without python-control.
+
+    K = R⁻¹ Bᵀ X with X from SciPy's continuous Riccati solver: what python-control's
+    ``lqr`` computes (with SciPy, its solver when slycot is not installed), checked the same
+    way. For a controller built in every run, the MPC's last-resort fallback (thesis-notes
+    §12.1), which must not load python-control and with it matplotlib.
+
+    Parameters
+    ----------
+    A : (n, n), B : (n, k)
+        Continuous model.
+    Q : (n, n), R : (k, k)
+        Weights; Q ⪰ 0, R ≻ 0.
+    """
+    check_weights(Q, R)
+    A, B, Q, R = (np.array(M, ndmin=2, dtype=float) for M in (A, B, Q, R))
+    try:
+        X = solve_continuous_are(A, B, Q, R)
+        K = np.linalg.solve(R, B.T @ X)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise _no_gain(exc) from None
+    return _stabilizing(K, A, B, None)
+
+
+def _no_gain(exc: Exception) -> ConfigError:
+    return ConfigError("weights", "no stabilizing LQR gain exists for these weights (the "
+                       f"design is not stabilizable/detectable: {exc})")
+
+
+def _stabilizing(K: np.ndarray, A: np.ndarray, B: np.ndarray, Ts: float | None) -> np.ndarray:
+    """K (k, n) if it is finite and stabilizes the closed loop, else ConfigError."""
     if not np.all(np.isfinite(K)):
         raise ConfigError("weights", "the Riccati solution is not finite for these weights")
     # A Riccati solver can return a gain that leaves modes on the stability boundary when

@@ -1,25 +1,18 @@
 """Linear MPC, adaptive MPC (A-MPC) and nonlinear MPC on OSQP (thesis-notes §12, §13).
 
 One sparse QP (:mod:`controllers.qp`) is set up once per controller. Every step then only
-writes numbers into it:
-
-* ``mode="mpc"``: the hover model is fixed; a step updates q, l, u (the measured state,
-  the last input) — no refactorization;
-* ``mode="ampc"``: the design model is re-linearized at (x(k), u(k−1)) with its affine
-  term, ZOH-discretized and used over the whole horizon (MATLAB adaptive-MPC semantics,
-  thesis-notes §13); the new Ad/Bd values are written in place into the constraint matrix's data
-  array through a precomputed index map and passed to OSQP with ``update(Ax=...)``;
-* ``mode="ampc_ltv"``: every stage i has its own model, the one-sample RK4 map of the
-  nonlinear model linearized at the previous plan's (x̂(k+i), û(k+i)) (not in the thesis);
-* ``mode="nmpc"``: the same stage models, re-linearized along each new plan until the plan
-  stops moving — a sequential QP on the RK4-discretized nonlinear model (not in the
-  thesis). ``ampc_ltv`` is its first iteration.
+writes numbers into it: the measured state and the last input, and for every mode but
+``mpc`` the prediction model its strategy gives (:mod:`controllers.modes`: the hover model
+``mpc``, A-MPC's ZOH at (x(k), u(k−1)) ``ampc``, LTV stage models ``ampc_ltv``, NMPC's
+sequential QP ``nmpc``), written in place into the constraint matrix's data array and
+passed to OSQP with ``update(Ax=...)``.
 
 Each solve is warm-started from the previous solution shifted one stage. A solve that does
 not end "solved" is handled in this order: if hard state bounds are present and
 ``soften_on_infeasible``, solve again with them softened (thesis-notes §14.4); else apply the
 previous plan shifted (at most ``Nc`` times in a row); else a saturated LQR input. All of
-it is counted in :meth:`MPC.stats`.
+it is counted in :meth:`MPC.stats` (:mod:`controllers.solver_record`). The tuning tables
+of the thesis are :mod:`controllers.tuning`.
 
 The prediction model is ``model.design`` (the thesis' design model, E1/E7), placed so that
 its hover is reached at the plant's trim ``u_e``: MPC uses the design model's hover
@@ -42,12 +35,14 @@ from scipy.linalg import solve_discrete_are
 from models import ConfigError, Model
 from models.parameters import TS
 
-from .lqr import lqr_gain
-from .prediction import expm_batch, rk4_linearize, rk4_rollout, zoh_affine  # noqa: F401
-from .qp import HorizonQP, Layout, reachability
+from .lqr import care_gain
+from .modes import MPC_MODES, PREDICTIONS, DesignAtTrim, StageModel, structural_masks
+from .prediction import zoh_affine
+from .qp import HorizonQP, Layout
+from .solver_record import SolverRecord
+from .tuning import mpc_tuning
 from .weights import spans
 
-MODES = ("mpc", "ampc", "ampc_ltv", "nmpc")
 WEIGHTINGS = ("si", "scaled")
 """How the tables' weights enter the cost: ``si`` — as the diagonals of Q, R and the rate
 weight on SI variables (the default); ``scaled`` — MATLAB's toolbox convention, each
@@ -86,9 +81,9 @@ OSQP_SETTINGS: dict[str, Any] = {
 * ``adaptive_rho_interval`` 25 (a multiple of ``check_termination``): OSQP's default, 0,
   adapts ρ after a fraction of the *time* the setup took, so the iterates — and a closed
   loop — depended on how busy the machine was;
-* ``max_iter`` 4000 (0.1–0.25 s here) is the deterministic bound on a step. No
-  ``time_limit``: where one binds, results depend on the machine's load (a planner Monte
-  Carlo in a thread pool once flew other trajectories than the same runs in sequence).
+* ``max_iter`` 4000 is the deterministic bound on a step. No ``time_limit``: where one
+  binds, results depend on the machine's load (a planner Monte Carlo in a thread pool flies
+  other trajectories than the same runs in sequence).
 """
 
 COLD_START_SETTINGS: dict[str, Any] = {"eps_abs": 1e-4, "eps_rel": 1e-4, "max_iter": 10000}
@@ -97,58 +92,7 @@ is no warm start to lean on and the first move from a disturbed start matters mo
 soft bounds are solved hard first (:meth:`MPC._solve_hard_first`), which takes 40–200
 iterations where the soft problem from zero duals took up to 680."""
 
-_PI = math.pi
-_INF = math.inf
 
-THESIS_MPC: dict[str, dict[str, Any]] = {
-    # Table 6.4 (planar) and Table 6.7 (3-D) [T]; outputs are the full state in model order.
-    # The quadrotors' output weights are not printed: thesis-notes §12.3 [R] defaults (φ, θ 10).
-    "birotor": {
-        "Np": 45, "Nc": 6,
-        "u_min": (0.0, 0.0), "u_max": (30.0, 30.0),
-        "y_min": (-30.0, -30.0, -_PI / 3, -_INF, -_INF, -_INF),
-        "y_max": (30.0, 30.0, _PI / 3, _INF, _INF, _INF),
-        "input_weights": (1.0, 1.0),
-        "input_rate_weights": (0.1, 0.1),
-        "output_weights": (1.0, 1.0, 10.0, 1.0, 1.0, 1.0),
-    },
-    "birotor_appendage": {
-        "Np": 45, "Nc": 10,
-        "u_min": (0.0, 0.0, -5.0), "u_max": (30.0, 30.0, 5.0),
-        "y_min": (-30.0, -30.0, -_PI / 3, _PI / 6, -_INF, -_INF, -_INF, -_INF),
-        "y_max": (30.0, 30.0, _PI / 3, 5 * _PI / 6, _INF, _INF, _INF, _INF),
-        "input_weights": (1.0, 1.0, 0.1),
-        "input_rate_weights": (0.1, 0.1, 0.1),
-        "output_weights": (1.0, 1.0, 10.0, 0.1, 1.0, 1.0, 1.0, 0.1),
-    },
-    "quadrotor": {
-        "Np": 35, "Nc": 5,
-        "u_min": (0.0, -5.0, -5.0, -0.55), "u_max": (100.0, 5.0, 5.0, 0.55),
-        "y_min": (-30.0, -30.0, 0.0, -_PI / 3, -_PI / 3, -_PI / 3) + (-_INF,) * 6,
-        "y_max": (30.0, 30.0, 30.0, _PI / 3, _PI / 3, _PI / 3) + (_INF,) * 6,
-        "input_weights": (1.0, 1.0, 1.0, 1.0),
-        "input_rate_weights": (0.1, 0.1, 0.1, 0.1),
-        "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0, 1.0) + (1.0,) * 6,
-    },
-    "quadrotor_appendage": {
-        "Np": 30, "Nc": 4,
-        "u_min": (0.0, -5.0, -5.0, -0.55, -5.0, -5.0),
-        "u_max": (100.0, 5.0, 5.0, 0.55, 5.0, 5.0),
-        "y_min": (-30.0, -30.0, 0.0) + (-_PI / 3,) * 5 + (-_INF,) * 8,
-        "y_max": (30.0, 30.0, 30.0) + (_PI / 3,) * 5 + (_INF,) * 8,
-        "input_weights": (1.0, 1.0, 1.0, 1.0, 0.01, 0.01),
-        "input_rate_weights": (0.1, 0.1, 0.1, 0.1, 0.01, 0.01),
-        # Not printed. φ, θ 10 and every other state 1: the text says only that φ and θ were
-        # weighted more, so Q2 extends Q1's weights. Not the suggested 0.1 (thesis-notes R4) on
-        # the appendage
-        # (mirroring Table 6.4): on SI weights both fly, but with 0.1 the torque-rich
-        # appendage (±5 N·m on 0.017 kg·m²) swings 2–3 times as far under A-MPC (13° against
-        # 5.5° from φ(0) = θ(0) = 10°) and OSQP needs up to 545 iterations from θ(0) = 50°
-        # (experiment mpc_scaling; docs/thesis-notes.md).
-        "output_weights": (1.0, 1.0, 1.0, 10.0, 10.0) + (1.0,) * 11,
-    },
-}
-"""Tables 6.4 and 6.7 as data: horizons (steps), bounds (SI, ±inf: unbounded), weights."""
 
 
 @dataclass(frozen=True)
@@ -222,6 +166,7 @@ class MPC:
     scale : (D_x (n,), D_u (k,)) or None
         Scale factors of thesis-notes §10 (positive), for ``weighting="scaled"`` only.
     mode : {"mpc", "ampc", "ampc_ltv", "nmpc"}
+        The prediction (:data:`controllers.modes.MPC_MODES`, one strategy each).
     Ts : float
         Sample time, s.
     u_e : (k,) sequence, optional
@@ -268,8 +213,9 @@ class MPC:
     def _set_horizons(self, mode: str, Np: int, Nc: int, Ts: float, sqp_max_iter: int,
                       sqp_tol: float) -> None:
         """Mode, horizons Np ≥ Nc ≥ 1 (samples), sample time (s), NMPC iteration limits."""
-        if mode not in MODES:
-            raise ConfigError("mpc.mode", f"unknown mode {mode!r}; allowed: {', '.join(MODES)}")
+        if mode not in MPC_MODES:
+            raise ConfigError("mpc.mode", f"unknown mode {mode!r}; allowed: "
+                              f"{', '.join(MPC_MODES)}")
         if not (isinstance(Np, (int, np.integer)) and isinstance(Nc, (int, np.integer))
                 and 1 <= Nc <= Np <= 2000):
             raise ConfigError("mpc.Nc", f"need integers 1 ≤ Nc ≤ Np ≤ 2000, got Np={Np!r}, "
@@ -294,10 +240,10 @@ class MPC:
         self.x_e = np.asarray(x_e, float)
         self.u_e = _vector(u_e_plant if u_e is None else u_e, self.model.input_names, "mpc.u_e")
         self._u_e_design = np.asarray(self.design.hover()[1], float)
-        # A-MPC evaluates the design model this far from the real input, so that its
-        # hover coincides with the plant's trim (zero when design model = plant).
+        # The prediction evaluates the design model this far from the real input, so that
+        # its hover coincides with the plant's trim (zero when design model = plant).
         self._trim_offset = self._u_e_design - self.u_e
-        self._offset = bool(np.any(self._trim_offset != 0.0))
+        self._design_at_trim = DesignAtTrim(self.design, self._trim_offset, self.sample_time)
 
     def _set_weights(self, output_weights, input_weights, input_rate_weights, weighting: str,
                      scale, slack_weight: float) -> None:
@@ -377,8 +323,9 @@ class MPC:
         A_h, B_h = self.design.linearize(self.x_e, self._u_e_design)
         Ad_h, Bd_h, _ = zoh_affine(A_h, B_h, np.zeros(self.n), self.sample_time)
         self._hover = (Ad_h, Bd_h, self.x_e - Ad_h @ self.x_e - Bd_h @ self.u_e)
-        try:  # the last-resort fallback: continuous LQR with the MPC's weights (§12.1)
-            self._K = lqr_gain(A_h, B_h, np.diag(self.Qy), np.diag(self.Ru))
+        try:  # the last-resort fallback: continuous LQR with the MPC's weights (§12.1),
+            # without python-control (controllers.lqr module doc)
+            self._K = care_gain(A_h, B_h, np.diag(self.Qy), np.diag(self.Ru))
         except ConfigError:
             self._K = None
         if not self.terminal:
@@ -388,12 +335,14 @@ class MPC:
     def _build_qp(self, P_N: np.ndarray | None, y_lo: np.ndarray, y_hi: np.ndarray,
                   x_ref, u_target) -> None:
         """The horizon QP (controllers.qp) with its sparsity fixed for every model the mode
-        can write, filled with the hover model, bounds, reference and input target."""
+        can write, filled with the hover model, bounds, reference and input target; the
+        mode's prediction strategy on it."""
         Ad_h, Bd_h, _ = self._hover
-        if self.mode == "mpc":
-            Ad_mask, Bd_mask = Ad_h != 0.0, Bd_h != 0.0
+        predict = PREDICTIONS[self.mode]
+        if predict.varying:
+            Ad_mask, Bd_mask = structural_masks(self.design)
         else:
-            Ad_mask, Bd_mask = self._structural_masks()
+            Ad_mask, Bd_mask = Ad_h != 0.0, Bd_h != 0.0
         self.layout = Layout(self.n, self.k, self.Np, self.Nc, self.bounded, self._rate_inputs)
         self.qp = qp = HorizonQP(self.layout, Qy=self.Qy, Ru=self.Ru, Rdu=self.Rdu, P_N=P_N,
                                  slack_weight=self.slack_weight, Ad_mask=Ad_mask,
@@ -409,6 +358,8 @@ class MPC:
         qp.set_dynamics(*self._hover)
         qp.set_initial_state(self.x_e)
         qp.set_previous_input(self.u_e)
+        self._prediction = predict(self._design_at_trim, qp, sqp_max_iter=self.sqp_max_iter,
+                                   sqp_tol=self.sqp_tol)
 
     def _set_solver_settings(self, solver_settings: Mapping[str, Any] | None) -> None:
         """OSQP settings for warm-started and cold solves (the cold ones never looser)."""
@@ -457,22 +408,6 @@ class MPC:
                 r[self.model.state_index(name)] = float(value)
             return r
         return _vector(x_ref, self.model.state_names, "mpc.x_ref")
-
-    def _structural_masks(self) -> tuple[np.ndarray, np.ndarray]:
-        """Entries of Ad, Bd that can be nonzero anywhere: the union of the Jacobian
-        patterns at hover and at random operating points, closed under e^{A Ts}."""
-        rng = np.random.default_rng(0)
-        x_e, u_e = self.design.hover()
-        A_pat = np.zeros((self.n, self.n), bool)
-        B_pat = np.zeros((self.n, self.k), bool)
-        for trial in range(6):
-            x = x_e + (0 if trial == 0 else rng.uniform(-0.5, 0.5, self.n))
-            u = u_e + (0 if trial == 0 else rng.uniform(-1.0, 1.0, self.k))
-            A, B, _ = self.design.affine(x, u)
-            A_pat |= A != 0.0
-            B_pat |= B != 0.0
-        R = reachability(A_pat)
-        return R, (R.astype(int) @ B_pat.astype(int)) > 0
 
     # -- run-time updates ------------------------------------------------------------------
     def set_reference(self, x_ref: Sequence[float] | Mapping[str, float]) -> None:
@@ -535,19 +470,8 @@ class MPC:
         self._age = 0
         self.last_plan: Plan | None = None
         self.x_ref = self.qp.x_ref.copy()
-        self._t_step: list[float] = []
-        self._t_model: list[float] = []
-        self._t_update: list[float] = []
-        self._t_solve: list[float] = []
-        self._iters: list[int] = []
-        self._sqp_iters: list[int] = []
-        self._failures = 0
-        self._reasons: dict[str, int] = {}
-        self._fallbacks = {"previous_plan": 0, "lqr": 0, "hold": 0}
-        self._softened = 0
-        self._inaccurate = 0
-        self._violation = np.zeros(len(self.bounded))
-        # A fresh OSQP (a few ms): its adapted ρ and iterates would make a rerun differ.
+        self._record = SolverRecord(self._bounded_names)
+        # A fresh OSQP: its adapted ρ and iterates would make a rerun differ.
         qp = self.qp
         qp.set_dynamics(*self._hover)
         qp.set_initial_state(self.x_e)
@@ -556,109 +480,58 @@ class MPC:
         self._solver.setup(qp.P, qp.q, qp.A, qp.l, qp.u, **self.solver_settings)
 
     # -- prediction models -----------------------------------------------------------------
-    def affine_zoh(self, x: np.ndarray, u: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def affine_zoh(self, x: np.ndarray, u: np.ndarray) -> StageModel:
         """ZOH model (Ad (n, n), Bd (n, k), dd (n,)) of the design vehicle linearized at
-        (x, u) with its affine term, in the real input (see module doc)."""
-        A, B, d = self.design.affine(x, u + self._trim_offset if self._offset else u)
-        if self._offset:
-            d = d + B @ self._trim_offset
-        return zoh_affine(A, B, d, self.sample_time)
-
-    def _guess(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Linearization points (X (Np, n) = x̂(k) … x̂(k+Np−1), U (Np, k)) for the stage
-        models: the previous plan shifted one sample (its first state replaced by the
-        measurement), or, without a plan, u(k−1) held and the states rolled out."""
-        Np, Nc = self.Np, self.Nc
-        if self._z is None:
-            U = np.repeat(self._u_prev[None], Np, axis=0)
-            X = np.empty((Np, self.n))
-            X[0] = x
-            X[1:] = rk4_rollout(self.design, x, self._design_input(U[:-1]), self.sample_time)
-            return X, U
-        Xp, Up, _ = self.qp.unpack(self._z)
-        X = np.vstack([x[None], Xp[1:]])  # Xp[i] = x̂(k+i) of the previous plan
-        U = Up[np.minimum(np.arange(1, Np + 1), Nc - 1)]  # û(k+i) = U_prev[i+1]
-        return X, U
-
-    def _design_input(self, U: np.ndarray) -> np.ndarray:
-        """Inputs for the design model (see module doc: its hover at the plant's trim)."""
-        return U + self._trim_offset if self._offset else U
-
-    def _stage_models(self, X: np.ndarray, U: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-stage models of the RK4 map Φ linearized at (X[i], U[i]), in the real input."""
-        Ad, Bd, dd, _ = rk4_linearize(self.design, X, self._design_input(U), self.sample_time)
-        if self._offset:
-            dd = dd + Bd @ self._trim_offset
-        return Ad, Bd, dd
+        (x, u) with its affine term, in the real input (see module doc): A-MPC's model."""
+        return self._design_at_trim.affine_zoh(x, u)
 
     # -- the controller protocol -----------------------------------------------------------
     def step(self, t: float, x: np.ndarray) -> np.ndarray:
-        """The input (k,) to apply now for the measured state x (n,), SI."""
+        """The input (k,) to apply now for the measured state x (n,), SI.
+
+        The mode's prediction gives each QP's model (:mod:`controllers.modes`); the step
+        ends at the first unusable solve (a fallback, :meth:`_failed`) or when the
+        prediction is done (the last solve is the plan)."""
         t0 = time.perf_counter()
         x = np.asarray(x, float)
-        if self.mode == "nmpc":
-            return self._step_sqp(x, t0)
-        if self.mode == "ampc":
-            model = self.affine_zoh(x, self._u_prev)
-        elif self.mode == "ampc_ltv":
-            model = self._stage_models(*self._guess(x))
-        else:
-            model = None
-        t1 = time.perf_counter()
-        if model is not None and not _sane(model):
-            # Far outside the model's domain (e.g. an LTV stage past a singularity): OSQP
-            # would refuse the update and keep its previous matrix, silently.
-            return self._finish(self._failed(x, "prediction model not finite"),
-                                t0, t1, t1, t1, 0)
-        res, ok, reason, iters, t2 = self._solve(x, model, self._z is None)
-        t3 = time.perf_counter()
-        u = self._accept(res, res.info.status) if ok else self._failed(x, reason)
-        return self._finish(u, t0, t1, t2, t3, iters)
-
-    def _step_sqp(self, x: np.ndarray, t0: float) -> np.ndarray:
-        """NMPC: sequential QP on the RK4-discretized model (Gauss–Newton: the cost is
-        quadratic, so its Hessian is exact; the constraints are re-linearized along the
-        current guess). Starts from the previous plan shifted; stops when a QP moves no input
-        by more than ``sqp_tol`` (SI) or after ``sqp_max_iter`` QPs."""
-        t_model = t_update = t_solve = 0.0
-        X, U = self._guess(x)
+        predict = self._prediction
         cold = self._z is None
-        total_iters, n_qp = 0, 0
-        u, res = None, None
+        t_model = t_update = t_solve = 0.0
+        iters = n_qp = 0
+        res = None
+        model = predict.model(x, self._u_prev, self._z)
+        tb = time.perf_counter()
+        t_model += tb - t0
         while True:
-            ta = time.perf_counter()
-            model = self._stage_models(X, U)
-            tb = time.perf_counter()
-            t_model += tb - ta
-            if not _sane(model):
+            if model is not None and not _sane(model):
+                # Far outside the model's domain (e.g. an LTV stage past a singularity): OSQP
+                # would refuse the update and keep its previous matrix, silently.
                 u = self._failed(x, "prediction model not finite")
                 break
-            warm = None if n_qp == 0 else (res.x.copy(), res.y.copy())
-            res, ok, reason, iters, tc = self._solve(x, model, cold and n_qp == 0, warm=warm)
+            warm = None if res is None else (res.x.copy(), res.y.copy())
+            res, ok, reason, it, tc = self._solve(x, model, cold and res is None, warm=warm)
             td = time.perf_counter()
             t_update += tc - tb
             t_solve += td - tc
-            total_iters += iters
+            iters += it
             n_qp += 1
             if not ok:
                 u = self._failed(x, reason)
                 break
-            Xn, Un, _ = self.qp.unpack(res.x)
-            U_full = Un[np.minimum(np.arange(self.Np), self.Nc - 1)]
-            step = float(np.abs(U_full - U).max())
-            X = np.vstack([x[None], Xn[:-1]])
-            U = U_full
-            if step <= self.sqp_tol or n_qp >= self.sqp_max_iter:
-                u = self._accept(res, res.info.status)
+            model = predict.refined(x, res.x)
+            tb = time.perf_counter()
+            t_model += tb - td
+            if model is None:
+                u = self._accept(res)
                 break
-        self._sqp_iters.append(n_qp)
-        t1 = t0 + t_model
-        t2 = t1 + t_update
-        return self._finish(u, t0, t1, t2, t2 + t_solve, total_iters)
+        u = self._clip(u)
+        self._u_prev = u
+        self._record.step(model=t_model, update=t_update, solve=t_solve,
+                          total=time.perf_counter() - t0, iterations=iters,
+                          qps=n_qp if predict.iterative else None)
+        return u.copy()
 
-    def _solve(self, x: np.ndarray, model: tuple[np.ndarray, ...] | None, cold: bool, *,
+    def _solve(self, x: np.ndarray, model: StageModel | None, cold: bool, *,
                warm: tuple[np.ndarray, np.ndarray] | None = None):
         """Write the model (None: keep the hover model), x(0) and u(k−1) into the QP and
         solve it. Returns (result, usable, reason, OSQP iterations, time after the update).
@@ -703,11 +576,11 @@ class MPC:
             ok = _usable(res.info.status, res.x)
             self._apply_caps()
             solver.update(u=qp.u)
-            self._softened += ok
+            self._record.softened += ok
         if cold:
             solver.update_settings(**self._warm_settings)
         if ok:
-            self._inaccurate += res.info.status == "solved inaccurate"
+            self._record.inaccurate += res.info.status == "solved inaccurate"
         return res, ok, reason, iters, t2
 
     def _solve_hard_first(self, warm: tuple[np.ndarray, np.ndarray]) -> tuple[Any, int]:
@@ -715,7 +588,7 @@ class MPC:
 
         From zero duals, ADMM needs hundreds of iterations to split an active soft bound's
         multiplier between its bound row and its slack (the quadrotors' z ≥ 0 holds with
-        equality at hover: 680 iterations, 22 ms). The hard problem needs a few dozen, and
+        equality at hover: 680 iterations). The hard problem needs a few dozen, and
         its solution is the soft problem's optimum whenever no slack's cap row is pushed
         against (every bound multiplier below ρ: the penalty is exact). Otherwise, or if
         the hard problem is infeasible, the soft problem is solved from there.
@@ -725,7 +598,7 @@ class MPC:
         solver.update(u=qp.u)
         # A shortcut, not a second full solve: where it does not converge quickly (an
         # infeasible hard problem, after an LQR fallback) the soft solve takes over. Left to
-        # the cold cap, the two once took 20 000 iterations (0.7 s) in a planner flight.
+        # the cold cap, the two can take 20 000 iterations in one step of a planner flight.
         solver.update_settings(max_iter=min(HARD_FIRST_MAX_ITER, self._cold_settings["max_iter"]))
         res = solver.solve(raise_error=False)
         solver.update_settings(max_iter=self._cold_settings["max_iter"])
@@ -743,22 +616,8 @@ class MPC:
 
     def _failed(self, x: np.ndarray, reason: str) -> np.ndarray:
         """Count a failed step; the fallback input (thesis-notes §12.1)."""
-        self._failures += 1
-        self._reasons[reason] = self._reasons.get(reason, 0) + 1
+        self._record.failed(reason)
         return self._fallback(x)
-
-    def _finish(self, u: np.ndarray, t0: float, t1: float, t2: float, t3: float,
-                iters: int) -> np.ndarray:
-        """Clip and remember the input; record the step's times (model, update, solve)."""
-        u = self._clip(u)
-        self._u_prev = u
-        t4 = time.perf_counter()
-        self._t_model.append(t1 - t0)
-        self._t_update.append(t2 - t1)
-        self._t_solve.append(t3 - t2)
-        self._t_step.append(t4 - t0)
-        self._iters.append(iters)
-        return u.copy()
 
     def _hard_bounds(self) -> bool:
         """Whether any bounded state is hard with a finite bound (softening can help)."""
@@ -766,27 +625,30 @@ class MPC:
         finite = np.isfinite(qp.state_lo) | np.isfinite(qp.state_hi)
         return bool(np.any(~self._soft & finite))
 
-    def _accept(self, res, status: str) -> np.ndarray:
+    def _accept(self, res) -> np.ndarray:
+        """Keep a usable solve as the plan; its first move."""
         qp = self.qp
         self._z, self._y = res.x.copy(), res.y.copy()  # OSQP reuses its buffers
         self._age = 0
         X, U, eps = qp.unpack(self._z)
         slack = np.maximum(eps.max(axis=0), 0.0) if eps.size else np.zeros(0)
-        self._violation = np.maximum(self._violation, slack)
-        self.last_plan = Plan(X, U, slack, status)
+        self._record.relaxed(slack)
+        self.last_plan = Plan(X, U, slack, res.info.status)
         return U[0].copy()
 
     def _fallback(self, x: np.ndarray) -> np.ndarray:
+        """The previous plan shifted (at most Nc times in a row), else the LQR input, else
+        u(k−1) held (no LQR gain for these weights)."""
         if self._z is not None and self._age < self.Nc:
             self._z, self._y = self.qp.shift(self._z, self._y)
             self._age += 1
-            self._fallbacks["previous_plan"] += 1
+            self._record.fallbacks["previous_plan"] += 1
             return self.qp.unpack(self._z)[1][0].copy()
         self._z = self._y = None
         if self._K is None:
-            self._fallbacks["hold"] += 1
+            self._record.fallbacks["hold"] += 1
             return self._u_prev.copy()
-        self._fallbacks["lqr"] += 1
+        self._record.fallbacks["lqr"] += 1
         return self.u_e - self._K @ (x - self.x_ref)
 
     def _clip(self, u: np.ndarray) -> np.ndarray:
@@ -800,42 +662,19 @@ class MPC:
         Keys: ``mode``, ``steps``, ``solve_ms_median``, ``solve_ms_p99``, ``solve_ms_max``,
         ``step_ms_median``, ``step_ms_p99``, ``step_ms_max``, ``model_ms_median``
         (re-linearize + discretize), ``update_ms_median`` (write the QP data in place, OSQP
-        update incl. refactorization, warm start),
-        ``iterations_median``, ``iterations_max``, ``failures``, ``failure_reasons``
-        (OSQP status -> count), ``fallbacks`` (``previous_plan`` / ``lqr`` / ``hold`` ->
-        count), ``softened`` (hard bounds relaxed to stay feasible), ``inaccurate``
-        ("solved inaccurate", used), ``soft_violation_max`` (largest bound relaxation used,
-        SI of its state), ``soft_violation`` (state -> largest relaxation), ``n_var``,
-        ``n_con``, ``nnz_A``, ``weighting``, ``output_weights``, ``input_weights``,
+        update incl. refactorization, warm start), ``iterations_median``,
+        ``iterations_max`` (OSQP's, per step), ``sqp_iterations_median``,
+        ``sqp_iterations_max`` (QPs per step, NMPC; None otherwise), ``failures``,
+        ``failure_reasons`` (OSQP status -> count), ``fallbacks`` (``previous_plan`` /
+        ``lqr`` / ``hold`` -> count), ``softened`` (hard bounds relaxed to stay feasible),
+        ``inaccurate`` ("solved inaccurate", used), ``soft_violation_max`` (largest bound
+        relaxation used, SI of its state), ``soft_violation`` (state -> largest relaxation),
+        ``n_var``, ``n_con``, ``nnz_A``, ``weighting``, ``output_weights``, ``input_weights``,
         ``input_rate_weights`` (as given, before any scaling), ``scale_x``, ``scale_u``.
         """
-        def ms(values: list[float], q: float) -> float | None:
-            return float(np.percentile(values, q) * 1e3) if values else None
-
-        viol = {name: float(v) for name, v in zip(self._bounded_names, self._violation)}
         return {
             "mode": self.mode,
-            "steps": len(self._t_step),
-            "solve_ms_median": ms(self._t_solve, 50),
-            "solve_ms_p99": ms(self._t_solve, 99),
-            "solve_ms_max": ms(self._t_solve, 100),
-            "step_ms_median": ms(self._t_step, 50),
-            "step_ms_p99": ms(self._t_step, 99),
-            "step_ms_max": ms(self._t_step, 100),
-            "model_ms_median": ms(self._t_model, 50),
-            "update_ms_median": ms(self._t_update, 50),
-            "iterations_median": float(np.median(self._iters)) if self._iters else None,
-            "iterations_max": int(max(self._iters)) if self._iters else None,
-            "sqp_iterations_median": (float(np.median(self._sqp_iters)) if self._sqp_iters
-                                      else None),
-            "sqp_iterations_max": int(max(self._sqp_iters)) if self._sqp_iters else None,
-            "failures": self._failures,
-            "failure_reasons": dict(self._reasons),
-            "fallbacks": dict(self._fallbacks),
-            "softened": self._softened,
-            "inaccurate": self._inaccurate,
-            "soft_violation_max": float(self._violation.max()) if self._violation.size else 0.0,
-            "soft_violation": viol,
+            **self._record.stats(),
             "n_var": self.layout.n_var,
             "n_con": self.layout.n_con,
             "nnz_A": int(self.qp.A.nnz),
@@ -848,7 +687,7 @@ class MPC:
         }
 
 
-def _sane(model: tuple[np.ndarray, ...]) -> bool:
+def _sane(model: StageModel) -> bool:
     """Whether a prediction model is finite and of a size OSQP can factor."""
     return all(float(np.abs(a).max()) < 1e12 for a in model)  # False for NaN too
 
@@ -858,30 +697,10 @@ def _usable(status: str, z: np.ndarray) -> bool:
     return status in ("solved", "solved inaccurate") and bool(np.isfinite(z).all())
 
 
-PRESET_MPC_CHANGES: dict[str, dict[str, dict[str, Any]]] = {
-    # thesis-notes R7. Under `consistent` the joint torque's reaction acts on the body (E2):
-    # with Table 6.4's rate weight 0.1 on τ, A-MPC from θ1(0) = 50° rides a period-2
-    # oscillation of the torque into the thrusts (F1 varies by 41 N in 10 s; an independent
-    # implementation of the same A-MPC: 44 N). A dearer torque move (0.3) flies every case
-    # of both presets' matrix within its bounds at ≤ 23 N. `thesis` keeps the tables as printed.
-    "consistent": {"birotor_appendage": {"input_rate_weights": (0.1, 0.1, 0.3)}},
-}
-"""Where a preset's MPC tuning departs from :data:`THESIS_MPC` (preset → model → keys)."""
-
-
-def mpc_tuning(model_name: str, preset: str = "thesis") -> dict[str, Any]:
-    """The MPC tuning of ``model_name`` under ``preset``: Tables 6.4/6.7
-    (:data:`THESIS_MPC`) with the preset's changes (:data:`PRESET_MPC_CHANGES`)."""
-    try:
-        table = THESIS_MPC[model_name]
-    except KeyError:
-        raise ConfigError("model", f"no thesis MPC tuning for {model_name!r}") from None
-    return {**table, **PRESET_MPC_CHANGES.get(preset, {}).get(model_name, {})}
-
-
 def thesis_mpc(model: Model, **overrides: Any) -> MPC:
-    """An :class:`MPC` with the thesis' tuning (Tables 6.4/6.7, :data:`THESIS_MPC`), and
-    under the model's preset that preset's changes (:func:`mpc_tuning`).
+    """An :class:`MPC` with the thesis' tuning (Tables 6.4/6.7,
+    :data:`controllers.tuning.THESIS_MPC`), and under the model's preset that preset's
+    changes (:func:`controllers.tuning.mpc_tuning`).
 
     Defaults beyond the tables: ``x_ref`` = hover, ``soft="outputs"`` (toolbox default,
     §9.3), the weights on SI variables (``weighting="si"``); with ``weighting="scaled"``

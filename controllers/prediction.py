@@ -29,11 +29,11 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
     Scaling and squaring with the degree-12 Taylor polynomial, evaluated by
     Paterson–Stockmeyer, on ‖M/2^s‖₁ ≤ 1/2 where its truncation error is below 2e-14
     relative — as accurate as ``scipy.linalg.expm`` on our ZOH blocks. It uses matrix
-    products only, no LAPACK call (whose thread pool can cost milliseconds per call on a
-    busy two-core machine), and treats a stack at once (the LTV horizon). Products keep
-    structural zeros exact, which the in-place QP update relies on (entries outside the
-    constraint pattern must be zero): ``scipy.linalg.expm`` is twice as fast on one 12 × 12
-    block, but its Padé solve leaves 1e-16 outside the appendage quadrotor's pattern.
+    products only, no LAPACK call (whose thread pool contends with the other workers on a
+    busy machine), and treats a stack at once (the LTV horizon). Products keep structural
+    zeros exact, which the in-place QP update relies on (entries outside the constraint
+    pattern must be zero): ``scipy.linalg.expm`` is faster on one 12 × 12 block, but its
+    Padé solve leaves 1e-16 outside the appendage quadrotor's pattern.
     """
     norm = float(np.abs(M).sum(axis=-2).max()) if M.size else 0.0
     s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0

@@ -33,9 +33,8 @@ weight P_N (the DARE solution, thesis (4.37)) or Qy when there is none::
     + Σ_{i=0..Np−1} ‖u(i) − u_t‖²_Ru + Σ_{j=0..Nc−1} ‖u(j) − u(j−1)‖²_Rdu + ρ Σ_{i,s} ε_s(i)
 
 Equilibration. OSQP's own Ruiz scaling is recomputed from scratch on every matrix update
-(10 passes: two thirds of the cost of ``update(Ax=...)``, 0.57 against 0.17 ms for the
-bi-rotor's Np = 45 problem), and without any ADMM needs about seven times the iterations
-here (the weights span eight decades). So the QP is
+(10 passes, most of the cost of ``update(Ax=...)``), and without any scaling ADMM needs about
+seven times the iterations here (the weights span eight decades). So the QP is
 equilibrated here, once, on the hover model — the same modified Ruiz iteration OSQP runs —
 and the fixed factors are folded into every value written later: OSQP runs with
 ``scaling=0``. The scaled QP is z̃ = D⁻¹ z, rows E·A·D, cost c·D P D, c·D q.

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from . import birotor, birotor_appendage, quadrotor, quadrotor_appendage
 from .discretize import DiscreteModel, zoh
-from .errors import ConfigError, did_you_mean, reject_unknown, whole_number
+from .errors import ConfigError
 from .model import Model, build
 from .parameters import G, PRESETS, TABLE_4_1, TS
 from .plant import Plant
@@ -47,5 +47,4 @@ def get(name: str, preset: str = "thesis", **overrides: float) -> Model:
 
 
 __all__ = ["ConfigError", "CONVENTIONAL_OF", "DiscreteModel", "G", "Model", "ModelSpec",
-           "NAMES", "PRESETS", "Plant", "SPECS", "TABLE_4_1", "TS", "did_you_mean", "get",
-           "reject_unknown", "whole_number", "zoh"]
+           "NAMES", "PRESETS", "Plant", "SPECS", "TABLE_4_1", "TS", "get", "zoh"]

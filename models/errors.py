@@ -16,6 +16,9 @@ class ConfigError(ValueError):
         Dotted name of the offending setting as the user wrote it, e.g. ``weights.Q``.
     message
         What is wrong and what is allowed.
+
+    ``str(exc)`` is ``"<field>: <message>"``: the one spelling every layer shows (the CLI
+    prints it after ``error:``).
     """
 
     def __init__(self, field: str, message: str) -> None:

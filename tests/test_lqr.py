@@ -63,3 +63,36 @@ def test_bad_weights_are_reported(weights, field):
     with pytest.raises(ConfigError) as err:
         run(Scenario.from_dict({"model": "birotor", "weights": weights}))
     assert err.value.field == field
+
+
+@pytest.mark.parametrize("preset", ["thesis", "consistent"])
+@pytest.mark.parametrize("name", models.NAMES)
+def test_the_mpc_fallback_gain_is_python_controls_lqr_gain_bit_for_bit(name, preset):
+    """care_gain (SciPy, no python-control: the MPC's last resort) gives lqr_gain's numbers
+    exactly, for the thesis' LQR weights and for the MPC tables' weights."""
+    from controllers.lqr import care_gain
+    from controllers.tuning import mpc_tuning
+    from workbench.engine.defaults import LQR_WEIGHTS
+
+    design = models.get(name, preset).design
+    A, B = design.linearize()
+    table = mpc_tuning(name, preset)
+    for q, r in (LQR_WEIGHTS[name], (table["output_weights"], table["input_weights"])):
+        Q, R = np.diag(np.array(q, float)), np.diag(np.array(r, float))
+        K = care_gain(A, B, Q, R)
+        assert K.shape == (design.n_inputs, design.n_states)
+        assert np.array_equal(K, lqr_gain(A, B, Q, R))
+
+
+@pytest.mark.parametrize("Q, R, field", [
+    (np.zeros((2, 2)), np.eye(1), "weights"),  # the double integrator's modes unseen
+    (np.eye(2), np.zeros((1, 1)), "weights.R"),
+])
+def test_the_mpc_fallback_gain_refuses_what_lqr_gain_refuses(Q, R, field):
+    from controllers.lqr import care_gain
+
+    A, B = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]])
+    for design in (care_gain, lqr_gain):
+        with pytest.raises(ConfigError) as err:
+            design(A, B, Q, R)
+        assert err.value.field == field, design.__name__

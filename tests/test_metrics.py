@@ -80,3 +80,40 @@ def test_q2_lqr_scenario_reports_no_settling_time_for_the_untouched_states():
         assert np.abs(r.state(name)).max() < 1e-9, name  # x/z/θ only: these stay put
         assert r.metrics[name]["settling_time"] is None, (name, r.metrics[name])
     assert r.metrics["x"]["settling_time"] is not None
+
+
+def _responses():
+    """Normalized step responses (final value 1): settling, overshooting, still ringing at
+    the end, creeping, and settled from the first sample."""
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        zeta, wn = rng.uniform(0.05, 1.5), rng.uniform(0.3, 5.0)
+        if zeta < 1:
+            wd = wn * math.sqrt(1 - zeta**2)
+            y = 1 - np.exp(-zeta * wn * T) * (np.cos(wd * T) + zeta / math.sqrt(1 - zeta**2)
+                                              * np.sin(wd * T))
+        else:
+            y = 1 - (1 + wn * T) * np.exp(-wn * T)
+        yield y + rng.normal(0, 1e-3) * np.sin(3 * T)
+    yield 1 - np.cos(T)  # never settles
+    yield np.where(T > 0, 1.0, 0.0)  # settled at the second sample
+
+
+def test_overshoot_and_settling_time_are_python_controls_step_info():
+    """The step figures are written out (python-control loads matplotlib); they are its
+    ``step_info``'s, bit for bit."""
+    import control as ct
+
+    compared = 0
+    for y in _responses():
+        signal = 2 + 3 * y  # towards 5 from y(0) ≈ 2
+        m = step_metrics(T, signal, 5.0)
+        normalized = (signal - signal[0]) / (5.0 - signal[0])
+        if normalized.max() < 0.9:
+            continue
+        info = ct.step_info(normalized, T, final_output=1.0, SettlingTimeThreshold=0.02)
+        assert m["overshoot_pct"] == float(info["Overshoot"])
+        settled = info["SettlingTime"]
+        assert m["settling_time"] == (None if math.isnan(settled) else settled)
+        compared += 1
+    assert compared >= 30

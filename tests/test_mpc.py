@@ -12,8 +12,10 @@ import scipy.sparse as sp
 from scipy.optimize import minimize
 
 import models
-from controllers.mpc import MPC, THESIS_MPC, expm_batch, thesis_mpc, zoh_affine
+from controllers.mpc import MPC, thesis_mpc
+from controllers.prediction import expm_batch, zoh_affine
 from controllers.simulate import simulate
+from controllers.tuning import THESIS_MPC
 from controllers.weights import spans
 from models import ConfigError
 from models.plant import Plant
@@ -387,8 +389,8 @@ def test_non_finite_prediction_model_falls_back_instead_of_reusing_the_old_matri
     x0 = p2.hover()[0]
     c.step(0.0, x0)
     before = c.qp.A.data.copy()
-    c.affine_zoh = lambda x, u: tuple(np.full_like(a, np.nan) for a in c.affine_zoh_orig(x, u))
-    c.affine_zoh_orig = type(c).affine_zoh.__get__(c)
+    real = c._prediction.model  # A-MPC's ZOH model, made non-finite
+    c._prediction.model = lambda *args: tuple(np.full_like(a, np.nan) for a in real(*args))
     u = c.step(0.05, x0)
     s = c.stats()
     assert s["failures"] == 1 and s["failure_reasons"] == {"prediction model not finite": 1}
@@ -444,3 +446,18 @@ def test_reset_and_stats_shape(p2):
     c.reset()
     assert c.stats()["steps"] == 0 and c.last_plan is None
     assert np.allclose(c.step(0.0, x0), u1, atol=1e-6)
+
+
+def test_the_mpc_modes_are_one_tuple_under_one_name():
+    """MPC(mode=…), the scenario's MPC-family controllers and the engine share MPC_MODES
+    (``controllers.MODES`` stays as the earlier public name), each mode with its strategy."""
+    import controllers
+    from controllers.modes import PREDICTIONS
+    from workbench.engine.scenario import CONTROLLERS
+
+    assert controllers.MPC_MODES == ("mpc", "ampc", "ampc_ltv", "nmpc")
+    assert controllers.MODES is controllers.MPC_MODES
+    assert CONTROLLERS == ("lqr", "clqr") + controllers.MPC_MODES
+    assert [PREDICTIONS[m].varying for m in controllers.MPC_MODES] == [False, True, True, True]
+    assert [PREDICTIONS[m].iterative for m in controllers.MPC_MODES] == [False, False, False,
+                                                                          True]

@@ -14,8 +14,9 @@ import pytest
 from scipy.optimize import minimize
 
 import models
-from controllers.mpc import PRESET_MPC_CHANGES, THESIS_MPC, thesis_mpc
+from controllers.mpc import thesis_mpc
 from controllers.prediction import rk4_rollout
+from controllers.tuning import PRESET_MPC_CHANGES, THESIS_MPC
 from workbench.engine import closed_loop as engine
 from workbench.apps.cli import main as cli_main
 from workbench.engine.scenario import Scenario

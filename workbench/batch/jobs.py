@@ -37,7 +37,8 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any, Callable, Hashable, Iterable, Iterator, Mapping
 
-from models import ConfigError, whole_number
+from models import ConfigError
+from models.errors import whole_number
 
 MAX_PROCESSES = 64
 """Largest local pool (``--processes``)."""

@@ -37,7 +37,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from models import ConfigError, reject_unknown
+from models import ConfigError
+from models.errors import reject_unknown
 
 from . import jobs as batch
 from ..engine.scenario import MAX_FILE_BYTES, Scenario

@@ -66,7 +66,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import models
-from models import ConfigError, did_you_mean, reject_unknown
+from models import ConfigError
+from models.errors import did_you_mean, reject_unknown
 
 from . import jobs as batch
 from ..engine.scenario import Scenario, read_file, transfer

@@ -15,7 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 import models
-from controllers import LQR, SimResult, diagonal, lqr_gain, scaled, simulate, spans
+from controllers import LQR, MPC_MODES, SimResult, diagonal, lqr_gain, scaled, simulate, spans
 from controllers.weights import bryson
 from models import ConfigError, Model
 from models.plant import MAX_STEPS, Plant
@@ -23,8 +23,6 @@ from models.plant import MAX_STEPS, Plant
 from . import defaults
 from .metrics import quadratic_cost, step_metrics, thrust_effort
 from .scenario import Scenario
-
-MPC_CONTROLLERS = defaults.MPC_CONTROLLERS
 
 
 @dataclass
@@ -223,7 +221,7 @@ def setup(scn: Scenario) -> Setup:
     lo, hi = input_bounds(model, scn)
     plant = Plant(model, scn.plant, lo, hi, max_steps=scn.lqr.get("max_steps", MAX_STEPS))
     gain = None
-    if scn.controller in MPC_CONTROLLERS:
+    if scn.controller in MPC_MODES:
         from .mpc_setup import build_mpc
 
         controller, Q, R = build_mpc(model, scn, x_ref=x_ref, lower=lo, upper=hi)
@@ -231,7 +229,7 @@ def setup(scn: Scenario) -> Setup:
         Q, R = weights(model, scn)
         if "tau_rate_max" in scn.limits:
             raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
-                              f"controller ({', '.join(MPC_CONTROLLERS)})")
+                              f"controller ({', '.join(MPC_MODES)})")
         try:
             A, B = model.design.linearize()
         except (ZeroDivisionError, OverflowError, ValueError):

@@ -3,13 +3,13 @@ browser departs from them (and why): the one place the engine, the CLI and the G
 "what are the defaults for this model and controller".
 
 The MPC tuning itself (Tables 6.4/6.7: horizons, weights, state and input bounds) lives in
-:data:`controllers.mpc.THESIS_MPC`; the functions here read it from there.
+:data:`controllers.tuning.THESIS_MPC`; the functions here read it from there.
 """
 
 from __future__ import annotations
 
-from controllers.mpc import MODES as MPC_CONTROLLERS
-from controllers.mpc import THESIS_MPC, mpc_tuning
+from controllers.modes import MPC_MODES
+from controllers.tuning import THESIS_MPC, mpc_tuning
 
 LQR_WEIGHTS: dict[str, tuple[list[float], list[float]]] = {
     # First-approach weights (6.3) and (6.6); appendage states unweighted, torque 0.01 (§11.2).
@@ -43,7 +43,7 @@ def weights(model_name: str, controller: str, *, browser: bool = False
     thesis' first-approach LQR weights (6.3)/(6.6) for the LQR family, the Tables 6.4/6.7
     output and input weights for the MPC family. ``browser``: the browser's own LQR-family
     weights where it departs from the thesis' (:data:`GUI_LQR_WEIGHTS`)."""
-    if controller in MPC_CONTROLLERS:
+    if controller in MPC_MODES:
         table = THESIS_MPC[model_name]
         return list(table["output_weights"]), list(table["input_weights"])
     q, r = (GUI_LQR_WEIGHTS if browser and model_name in GUI_LQR_WEIGHTS
@@ -71,7 +71,7 @@ def state_bounds(model_name: str) -> tuple[list[float], list[float]]:
 
 
 def mpc_departures(model_name: str, preset: str) -> dict[str, list[float]]:
-    """Where ``preset``'s MPC tuning (:func:`controllers.mpc.mpc_tuning`) departs from
+    """Where ``preset``'s MPC tuning (:func:`controllers.tuning.mpc_tuning`) departs from
     Tables 6.4/6.7 for ``model_name`` (key → value; empty for ``thesis``; thesis-notes R7)."""
     table = THESIS_MPC[model_name]
     return {key: list(value) for key, value in mpc_tuning(model_name, preset).items()

@@ -3,8 +3,13 @@
 * ``overshoot_pct`` — peak beyond the set point in the direction of the step, in percent
   of the step size |r − y(0)| (python-control's ``step_info`` on the normalized response).
 * ``settling_time`` — first time after which the response stays within 2 % of the step
-  size around the set point (MATLAB ``stepinfo`` default, which the thesis used); for a
-  signal that starts at its set point (no step), within 2 % of its largest deviation.
+  size around the set point (MATLAB ``stepinfo`` default, which the thesis used; again
+  ``step_info``'s); for a signal that starts at its set point (no step), within 2 % of its
+  largest deviation.
+
+Both step figures are written out here as ``step_info`` computes them (tests/test_metrics.py
+holds them equal): importing python-control loads matplotlib, which judging a run — in every
+engine worker — does not need.
 * A signal that never leaves the band ±QUIET_BAND (SI units) around its start and its set
   point has no step figures at all: settling time, overshoot, steady-state error and zero
   crossings are None (``—`` in tables, null in JSON). Rounding noise (y, φ, ψ of a
@@ -23,9 +28,6 @@
 
 from __future__ import annotations
 
-import math
-
-import control as ct
 import numpy as np
 
 SETTLING_BAND = 0.02
@@ -89,15 +91,15 @@ def step_metrics(t: np.ndarray, y: np.ndarray, r: float) -> dict[str, float | No
         return out
     normalized = (y - y0) / step
     out["steady_state_error_pct"] = float(100.0 * abs(y[-1] - r) / abs(step))
-    if normalized.max() < 0.9:  # never rose: step_info needs a 10–90 % rise
+    if normalized.max() < 0.9:  # never rose: no 10–90 % rise, no step figures (step_info)
         out["overshoot_pct"] = 0.0
         return out
-    info = ct.step_info(normalized, t, final_output=1.0, SettlingTimeThreshold=SETTLING_BAND)
-    out["overshoot_pct"] = float(info["Overshoot"])
-    settled = info["SettlingTime"]
-    out["settling_time"] = None if settled is None or not math.isfinite(settled) else float(settled)
-    if out["settling_time"] is not None and np.abs(normalized - 1.0)[-1] >= SETTLING_BAND:
-        out["settling_time"] = None  # never settled within the run
+    beyond = float(normalized.max()) - 1.0
+    out["overshoot_pct"] = 100.0 * beyond if beyond > 0 else 0.0
+    outside = np.nonzero(np.abs(normalized - 1.0) >= SETTLING_BAND)[0]
+    settled = 0 if outside.size == 0 else int(outside[-1]) + 1
+    # None: the last sample is still outside the band, the run never settled.
+    out["settling_time"] = float(t[settled]) if settled < len(t) else None
     return out
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from controllers import diagonal
-from controllers.mpc import MPC, THESIS_MPC, thesis_mpc
+from controllers.mpc import MPC, thesis_mpc
+from controllers.tuning import THESIS_MPC
 from controllers.weights import spans
 from models import ConfigError, Model
 
@@ -24,11 +25,12 @@ _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weight
 
 def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarray,
               upper: np.ndarray) -> tuple[MPC, np.ndarray, np.ndarray]:
-    """The controller and the (Q, R) its cost amounts to on unscaled variables.
+    """The controller and the (Q, R) its cost amounts to on SI variables.
 
-    ``[weights]`` Q / R give the MPC output / input weights (toolbox convention: they
-    weigh scaled variables, thesis-notes §10); ``[mpc]`` the horizons, rate weights, soft bounds
-    and slack weight; ``[limits]`` the input bounds and ``tau_rate_max``.
+    ``[weights]`` Q / R give the MPC output / input weights — the cost's diagonals on SI
+    variables (thesis-notes R1), or with ``[mpc] weighting = "scaled"`` weights on scaled
+    variables (toolbox convention, thesis-notes §10); ``[mpc]`` the horizons, rate weights,
+    soft bounds and slack weight; ``[limits]`` the input bounds and ``tau_rate_max``.
     """
     table = THESIS_MPC[model.name]
     out_w = diagonal(scn.weights.get("Q", table["output_weights"]), model.state_names,

@@ -198,7 +198,8 @@ def tracker(model: models.Model, *, mode: str = "ampc"):
     TRACKER_POSITION_WEIGHT on the positions and TRACKER_APPENDAGE_WEIGHT on the appendage
     states; OSQP stops at 400 iterations so an infeasible QP is detected and softened
     quickly."""
-    from controllers.mpc import THESIS_MPC, thesis_mpc
+    from controllers.mpc import thesis_mpc
+    from controllers.tuning import THESIS_MPC
 
     weights = list(THESIS_MPC[model.name]["output_weights"])
     for name in model.spec.appendage_states:

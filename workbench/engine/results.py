@@ -26,6 +26,7 @@ import numpy as np
 import models
 from controllers import SimResult
 from models import ConfigError
+from models.errors import reject_unknown
 
 from . import closed_loop as engine
 from .scenario import Scenario
@@ -137,7 +138,7 @@ def _violations(data: Any, model: models.Model, scn: Scenario, x: np.ndarray, u:
     names = (*model.state_names, *model.input_names)
     if not isinstance(data, Mapping):
         raise ConfigError("result.violations", "must be a table of state/input names")
-    models.reject_unknown(data, names, "result.violations.", what="state or input")
+    reject_unknown(data, names, "result.violations.", what="state or input")
     out = {}
     for name, value in data.items():
         if not _number_or_none(value) or (value is not None and not value >= 0):
@@ -216,7 +217,7 @@ def check_header(data: Mapping[str, Any]) -> None:
     ConfigError
         Naming an unknown top-level key, or ``format`` if it is not a workbench export.
     """
-    models.reject_unknown(data, DOCUMENT_KEYS, "")
+    reject_unknown(data, DOCUMENT_KEYS, "")
     fmt = data.get("format", EXPORT_FORMAT)
     if not (isinstance(fmt, str) and fmt.startswith("appendage-workbench/")):
         raise ConfigError("format", f"{fmt!r} is not a workbench export "

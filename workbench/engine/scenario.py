@@ -35,7 +35,7 @@ Every field is checked here, before anything runs: an unknown key (a typo) is an
 naming it (with the closest allowed key), a number outside its range names the range.
 ``duration`` is at most MAX_DURATION (one hour) and ``duration / output_dt`` at most
 MAX_SAMPLES; horizons at most MAX_HORIZON steps (each OSQP step is also bounded by its
-``max_iter`` and time limit, controllers/mpc.py).
+``max_iter``, controllers/mpc.py).
 """
 
 from __future__ import annotations
@@ -50,9 +50,11 @@ from typing import Any, Mapping
 
 import models
 import static
-from controllers.mpc import MODES as MPC_MODES
-from controllers.mpc import THESIS_MPC, WEIGHTINGS, mpc_tuning
-from models import ConfigError, did_you_mean, reject_unknown, whole_number
+from controllers.modes import MPC_MODES
+from controllers.mpc import WEIGHTINGS
+from controllers.tuning import THESIS_MPC, mpc_tuning
+from models import ConfigError
+from models.errors import did_you_mean, reject_unknown, whole_number
 
 from . import defaults
 

@@ -21,9 +21,9 @@ import time
 from typing import Any, Callable, Iterator, Sequence
 
 import models
+from controllers import MPC_MODES as MPC_CONTROLLERS
 from models import ConfigError
 
-from ...engine.defaults import MPC_CONTROLLERS
 from ...reports.experiments import list_experiments, runs
 from . import settings as st
 from .protocol import (Commands, Mutation, PlannerState, PlaybackView, Progress, ResultsView,

@@ -19,12 +19,12 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import models
-from models import ConfigError, reject_unknown, whole_number
-from models.errors import did_you_mean
+from controllers import MPC_MODES as MPC_CONTROLLERS
+from models import ConfigError
+from models.errors import did_you_mean, reject_unknown, whole_number
 
 from ...engine import defaults, closed_loop as engine, results
 from ...batch import study
-from ...engine.defaults import MPC_CONTROLLERS
 from ...engine.scenario import CONTROLLERS, Scenario, partner_model, transfer
 
 CONTROLLER_LABELS: dict[str, str] = {
