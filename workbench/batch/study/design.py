@@ -6,7 +6,8 @@ from __future__ import annotations
 
 from typing import Any, Mapping, Sequence
 
-from models import ConfigError, did_you_mean
+from models import ConfigError
+from models.errors import did_you_mean
 
 from .spec import Study
 

@@ -33,7 +33,8 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 import models
-from models import ConfigError, did_you_mean, reject_unknown
+from models import ConfigError
+from models.errors import did_you_mean, reject_unknown
 
 from ...engine.scenario import Scenario, partner_of, read_file
 from .benefit import BENEFIT_STEP, BENEFIT_SUMMARY, shared_states
