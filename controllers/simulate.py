@@ -174,10 +174,10 @@ def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):
             u = plant.saturate(np.asarray(controller.step(k * Ts, np.array(x)), float).tolist())
             if not all(math.isfinite(v) for v in u):
                 raise Divergence(k * Ts, "the controller returned a non-finite input")
-            for _ in range(per):
+            for j in range(per):
                 if len(xs) == len(t):
                     break
-                x = plant.hold(x, u, h, substeps=max(1, round(h / RK4_STEP)))
+                x = plant.hold(x, u, h, substeps=max(1, round(h / RK4_STEP)), t=k * Ts + j * h)
                 xs.append(x)
                 us.append(u)
             k += 1

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from . import birotor, birotor_appendage, quadrotor, quadrotor_appendage
 from .discretize import DiscreteModel, zoh
+from .disturbances import Disturbance, DisturbanceSchedule
 from .errors import ConfigError, did_you_mean, reject_unknown, whole_number
 from .model import Model, build
 from .parameters import G, PRESETS, TABLE_4_1, TS
@@ -46,6 +47,7 @@ def get(name: str, preset: str = "thesis", **overrides: float) -> Model:
     return build(spec, preset, **overrides)
 
 
-__all__ = ["ConfigError", "CONVENTIONAL_OF", "DiscreteModel", "G", "Model", "ModelSpec",
+__all__ = ["ConfigError", "CONVENTIONAL_OF", "DiscreteModel", "Disturbance",
+           "DisturbanceSchedule", "G", "Model", "ModelSpec",
            "NAMES", "PRESETS", "Plant", "SPECS", "TABLE_4_1", "TS", "did_you_mean", "get",
            "reject_unknown", "whole_number", "zoh"]

@@ -1,6 +1,10 @@
 """P1 — conventional planar bi-rotor in the sagittal x–z plane (thesis-notes §4, thesis §2.1).
 
 z is up, theta1 is the body pitch (counter-clockwise positive), rotor 2 sits on the +x side.
+
+Disturbances (thesis-notes §16), axes ``("x", "z", "pitch")``: a force on the body's centre of
+gravity along the world x (right) and z (up) axes, and a torque on the body about the pitch
+axis, positive in the sense of theta1. They enter as generalized forces of q = (x, z, theta1).
 """
 
 from __future__ import annotations
@@ -10,28 +14,36 @@ import math
 import numpy as np
 
 from .parameters import G, TABLE_4_1
-from .spec import ModelSpec
+from .spec import PLANAR_AXES, ModelSpec
 
 STATE_NAMES = ("x", "z", "theta1", "x_dot", "z_dot", "theta1_dot")
 INPUT_NAMES = ("F1", "F2")
 EOM_PARAMS = ("M", "I_M", "L", "g")
 
 
-def equations():
-    """Symbolic state derivative, in STATE_NAMES order (sympy expressions)."""
+def equations(w=(0, 0, 0)):
+    """Symbolic state derivative, in STATE_NAMES order (sympy expressions).
+
+    ``w`` is the disturbance wrench in PLANAR_AXES order; the generalized forces are those of
+    a force at the centre of gravity (x, z) and a torque through theta1, with the diagonal mass
+    matrix diag(M, M, I_M).
+    """
     import sympy as sp
+
+    from .symbolic import generalized_disturbance
 
     x, z, th, xd, zd, thd = sp.symbols(STATE_NAMES)
     F1, F2 = sp.symbols(INPUT_NAMES)
     M, I_M, L, g = sp.symbols(EOM_PARAMS)
     thrust = F1 + F2
+    Qx, Qz, Qth = generalized_disturbance((x, z, th), (x, z), th, w[:2], w[2])
     return [
         xd,
         zd,
         thd,
-        -thrust * sp.sin(th) / M,
-        thrust * sp.cos(th) / M - g,
-        (F2 - F1) * L / 2 / I_M,
+        (-thrust * sp.sin(th) + Qx) / M,
+        (thrust * sp.cos(th) + Qz) / M - g,
+        ((F2 - F1) * L / 2 + Qth) / I_M,
     ]
 
 
@@ -82,4 +94,5 @@ SPEC = ModelSpec(
     valid_ranges=VALID_RANGES,
     rotor_inputs=("F1", "F2"),
     planar=True,
+    disturbance_axes=PLANAR_AXES,
 )

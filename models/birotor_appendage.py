@@ -2,6 +2,12 @@
 
 theta2 is the *absolute* rod angle from the +x axis; the rod hangs straight down at
 theta2 = π/2. The joint sits h/2 below the body's centre of gravity.
+
+Disturbances (thesis-notes §16), axes ``("x", "z", "pitch")``: a force on the body's centre of
+gravity along the world x (right) and z (up) axes, and a torque on the body about the pitch
+axis, positive in the sense of theta1. The force enters the generalized forces through the
+Jacobian of the point it acts on (the state's x, z is that point), the torque through theta1;
+the appendage feels both only through the mass matrix, as it feels the thrust.
 """
 
 from __future__ import annotations
@@ -11,20 +17,23 @@ import math
 import numpy as np
 
 from .parameters import G, TABLE_4_1
-from .spec import ModelSpec
+from .spec import PLANAR_AXES, ModelSpec
 
 STATE_NAMES = ("x", "z", "theta1", "theta2", "x_dot", "z_dot", "theta1_dot", "theta2_dot")
 INPUT_NAMES = ("F1", "F2", "tau")
 EOM_PARAMS = ("M", "m", "I_M", "L", "h", "l", "g", "joint_reaction")
 
 
-def equations():
+def equations(w=(0, 0, 0)):
     """Symbolic state derivative from the Lagrange equations (thesis-notes §5.3).
 
     The joint torque enters the theta1 equation as ``-joint_reaction * tau``: 0 is the
     thesis' model (no reaction on the body, E2), 1 an actuator between body and appendage.
+    ``w`` is the disturbance wrench in PLANAR_AXES order (thesis-notes §16).
     """
     import sympy as sp
+
+    from .symbolic import generalized_disturbance
 
     x, z, t1, t2, xd, zd, t1d, t2d = sp.symbols(STATE_NAMES)
     F1, F2, tau = sp.symbols(INPUT_NAMES)
@@ -51,7 +60,7 @@ def equations():
     thrust = F1 + F2
     generalized = sp.Matrix(
         [-thrust * s1, thrust * c1, (F2 - F1) * L / 2 - jr * tau, tau]
-    )
+    ) + generalized_disturbance((x, z, t1, t2), (x, z), t1, w[:2], w[2])
     qdd = _solve_4x4(mass, generalized - coriolis - gravity)
     return [xd, zd, t1d, t2d, *qdd]
 
@@ -109,6 +118,7 @@ SPEC = ModelSpec(
     rotor_inputs=("F1", "F2"),
     planar=True,
     appendage_states=("theta2", "theta2_dot"),
+    disturbance_axes=PLANAR_AXES,
     appendage_inputs=("tau",),
     joint_stops=lambda p: (("theta2", "theta2_dot", p["theta2_min"], p["theta2_max"]),),
 )

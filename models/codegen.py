@@ -38,15 +38,24 @@ def _names(symbols):
     return ", ".join(str(s) for s in symbols) + ("," if len(symbols) == 1 else "")
 
 
+def disturbance_symbols(axes) -> tuple:
+    """The sympy symbols of the disturbance wrench, ``w_<axis>`` (``w_x``, ``w_pitch``, …)."""
+    return tuple(sp.symbols([f"w_{a}" for a in axes]))
+
+
 def generate(module_name: str) -> str:
     """Python source with ``f(x, u, p)``, ``f_and_jacobians(x, u, p)`` and its stacked
-    variant ``f_and_jacobians_batch(X, U, p)`` for one model."""
+    variant ``f_and_jacobians_batch(X, U, p)`` for one model (all without disturbance: the
+    equations with a zero wrench, so these hot paths stay as they were), and
+    ``f_w(x, u, w, p)``, the derivative under a disturbance wrench w (thesis-notes §16)."""
     mod = importlib.import_module(f"models.{module_name}")
     spec = mod.SPEC
     xs = sp.symbols(spec.state_names)
     us = sp.symbols(spec.input_names)
     ps = sp.symbols(spec.eom_params)
+    ws = disturbance_symbols(spec.disturbance_axes)
     f = sp.Matrix(spec.equations())
+    f_w = sp.Matrix(spec.equations(ws))
     A = f.jacobian(xs)
     B = f.jacobian(us)
     printer = _Printer({"fully_qualified_modules": False})
@@ -140,9 +149,24 @@ def generate(module_name: str) -> str:
         e = reduced[n + n * n + idx]
         if e != 0:
             b_lines.append(f"    Bo[:, {idx // k}, {idx % k}] = {printer.doprint(e)}")
-    b_tail = ["    return fo, Ao, Bo", ""]
+    b_tail = ["    return fo, Ao, Bo"]
+    w_header = [
+        "",
+        "",
+        "def f_w(x_, u_, w_, p_):",
+        '    """State derivative (n,) under the disturbance wrench w (DISTURBANCE_AXES order:',
+        '    N on the force axes, N·m on the torque axes); affine in w, equal to f at w = 0."""',
+        f"    {_names(xs)} = x_",
+        f"    {_names(us)} = u_",
+        f"    {_names(ws)} = w_",
+        f"    {_names(ps)} = p_",
+    ]
+    w_lines = body(list(f_w), [("out", (0, n))])
+    w_tail = ["    return out", ""]
+    header.insert(header.index(f"PARAM_NAMES = {tuple(spec.eom_params)!r}") + 1,
+                  f"DISTURBANCE_AXES = {tuple(spec.disturbance_axes)!r}")
     return "\n".join(header + f_lines + jac_header + j_lines + tail + batch_header + b_lines
-                     + b_tail)
+                      + b_tail + w_header + w_lines + w_tail)
 
 
 def main() -> None:

@@ -95,6 +95,35 @@ class Model:
         return self._gen.f_and_jacobians_batch(np.asarray(X, float), np.asarray(U, float),
                                                self._p)
 
+    # -- disturbances (thesis-notes §16) --------------------------------------------------
+    @property
+    def disturbance_axes(self) -> tuple[str, ...]:
+        """Axes of the disturbance wrench w, the order of every w vector (forces on the body's
+        centre of gravity along world axes, torques on the body about its axes)."""
+        return self.spec.disturbance_axes
+
+    def f_w(self, x: np.ndarray, u: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """ẋ = f(x, u, w) (n,) under the disturbance wrench w (n_w,), N and N·m; affine in w."""
+        return np.array(self._gen.f_w(np.asarray(x, float).tolist(),
+                                      np.asarray(u, float).tolist(),
+                                      np.asarray(w, float).tolist(), self._p))
+
+    def f_w_list(self, x: list, u: list, w: list) -> list:
+        """:meth:`f_w` for integrators: plain float lists in and out."""
+        return self._gen.f_w(x, u, w, self._p)
+
+    def disturbance_matrix(self, x: np.ndarray | None = None,
+                           u: np.ndarray | None = None) -> np.ndarray:
+        """E = ∂f/∂w (n, n_w) at (x, u), default hover: ẋ = f(x, u) + E(x) w exactly, since
+        the equations are affine in w (accelerations = M(q)⁻¹(… + generalized w))."""
+        x_e, u_e = self.hover()
+        x = (x_e if x is None else np.asarray(x, float)).tolist()
+        u = (u_e if u is None else np.asarray(u, float)).tolist()
+        n_w = len(self.disturbance_axes)
+        f0 = np.array(self._gen.f_w(x, u, [0.0] * n_w, self._p))
+        return np.column_stack([np.array(self._gen.f_w(x, u, list(e), self._p)) - f0
+                                for e in np.eye(n_w)])
+
     def hover(self) -> tuple[np.ndarray, np.ndarray]:
         """Hover trim (x_e, u_e) with f(x_e, u_e) = 0, at the origin."""
         return self.spec.hover(self.params)

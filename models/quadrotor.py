@@ -2,6 +2,12 @@
 
 Earth frame NED-like: z points down along gravity, thrust acts along -z_B, so hover needs
 U1 > 0. Euler angles Z-Y-X; body rates p, q, r in the body frame.
+
+Disturbances (thesis-notes §16), axes ``("x", "y", "z", "roll", "pitch", "yaw")``: a force on
+the body's centre of gravity along the Earth axes (x north, y east, z *down*: a positive ``z``
+force pushes the vehicle towards the ground) and a torque on the body about its body axes
+x_B, y_B, z_B (positive in the sense of p, q, r). The force adds to the thrust force in the
+Newton equation, the torque to the rotor moments in Euler's equation.
 """
 
 from __future__ import annotations
@@ -11,7 +17,7 @@ import math
 import numpy as np
 
 from .parameters import G, TABLE_4_1
-from .spec import ModelSpec
+from .spec import SPATIAL_AXES, ModelSpec
 
 STATE_NAMES = ("x", "y", "z", "phi", "theta", "psi", "vx", "vy", "vz", "p", "q", "r")
 INPUT_NAMES = ("U1", "U2", "U3", "U4")
@@ -64,16 +70,24 @@ def attitude_equations(phi, theta, p, q, r, U2, U3, U4, U_R, J_xx, J_yy, J_zz, J
     )
 
 
-def equations():
+def external_force(phi, theta, psi, U1, w):
+    """Thrust plus the disturbance force ``w[:3]``, in E: every non-gravitational force on the
+    body (thesis-notes §16)."""
+    return tuple(f + wi for f, wi in zip(thrust_in_earth(phi, theta, psi, U1), w[:3]))
+
+
+def equations(w=(0, 0, 0, 0, 0, 0)):
+    """Symbolic state derivative (3.6), (3.12), (3.22); ``w`` is the disturbance wrench in
+    SPATIAL_AXES order (force in E, torque in B)."""
     import sympy as sp
 
     x, y, z, phi, theta, psi, vx, vy, vz, p, q, r = sp.symbols(STATE_NAMES)
     U1, U2, U3, U4 = sp.symbols(INPUT_NAMES)
     M, J_xx, J_yy, J_zz, J_r, K_T, K_d, d, g = sp.symbols(EOM_PARAMS)
     U_R = rotor_speed_sum(U1, U2, U3, U4, K_T, K_d, d)
-    Fx, Fy, Fz = thrust_in_earth(phi, theta, psi, U1)
+    Fx, Fy, Fz = external_force(phi, theta, psi, U1, w)
     phid, thetad, psid, pd, qd, rd = attitude_equations(
-        phi, theta, p, q, r, U2, U3, U4, U_R, J_xx, J_yy, J_zz, J_r
+        phi, theta, p, q, r, U2, U3, U4, U_R, J_xx, J_yy, J_zz, J_r, body_torque=w[3:]
     )
     return [vx, vy, vz, phid, thetad, psid, Fx / M, Fy / M, Fz / M + g, pd, qd, rd]
 
@@ -121,4 +135,5 @@ SPEC = ModelSpec(
     valid_ranges=VALID_RANGES,
     rotor_inputs=("U1", "U2", "U3", "U4"),
     planar=False,
+    disturbance_axes=SPATIAL_AXES,
 )

@@ -4,6 +4,13 @@ phi_a, theta_a are absolute angles about Earth-parallel gimbal axes at the body'
 gravity (E13, E14); the pendulum hangs straight down (+z) at phi_a = theta_a = 0. The
 appendage equations are the corrected ones of thesis-notes §7.3–§7.4 (E3, E4); the joint inertias
 default to I_px = I_py = m·l² (E5).
+
+Disturbances (thesis-notes §16), axes ``("x", "y", "z", "roll", "pitch", "yaw")``: a force on
+the body's centre of gravity along the Earth axes (z *down*, as gravity) and a torque on the
+body about its body axes. The force is one more external force on the body: it adds to the
+thrust F wherever F enters, so the pendulum (tension eliminated, §7.4) sees the body's
+whole non-gravitational specific force (F + w)/M. The torque adds to the body moments; the
+gimbal sits at the centre of gravity, so it reaches the appendage only through the attitude.
 """
 
 from __future__ import annotations
@@ -14,8 +21,8 @@ import numpy as np
 
 from .parameters import G, TABLE_4_1
 from .quadrotor import VALID_RANGES as _Q1_RANGES
-from .quadrotor import attitude_equations, rotor_speed_sum, thrust_in_earth
-from .spec import ModelSpec
+from .quadrotor import attitude_equations, external_force, rotor_speed_sum
+from .spec import SPATIAL_AXES, ModelSpec
 
 STATE_NAMES = (
     "x", "y", "z", "phi", "theta", "psi", "phi_a", "theta_a",
@@ -28,13 +35,17 @@ EOM_PARAMS = (
 )
 
 
-def equations():
+def equations(w=(0, 0, 0, 0, 0, 0)):
+    """Symbolic state derivative (thesis-notes §7.3, §7.4); ``w`` is the disturbance wrench in
+    SPATIAL_AXES order (force in E, torque in B)."""
     import sympy as sp
 
     (x, y, z, phi, theta, psi, pa, ta, vx, vy, vz, p, q, r, pad, tad) = sp.symbols(STATE_NAMES)
     U1, U2, U3, U4, tax, tay = sp.symbols(INPUT_NAMES)
     (M, m, l, I_px, I_py, J_xx, J_yy, J_zz, J_r, K_T, K_d, d, g, jr) = sp.symbols(EOM_PARAMS)
-    Fx, Fy, Fz = thrust_in_earth(phi, theta, psi, U1)
+    # The body's non-gravitational force: thrust and disturbance. The rod tension is the only
+    # other force on the body, and eliminating it below needs nothing else.
+    Fx, Fy, Fz = external_force(phi, theta, psi, U1, w)
     spa, cpa, sta, cta = sp.sin(pa), sp.cos(pa), sp.sin(ta), sp.cos(ta)
     Mt = M + m
     # Pendulum accelerations with the rod tension eliminated (thesis-notes §7.4); gravity cancels
@@ -57,9 +68,10 @@ def equations():
         * sp.Matrix([[1, 0, 0], [0, cf, -sf], [0, sf, cf]])
     torque_E = sp.Matrix([tax * cta, tay, -tax * sta])
     reaction = -jr * (C_BE.T * torque_E)
+    body_torque = [a + b for a, b in zip(reaction, w[3:])]
     U_R = rotor_speed_sum(U1, U2, U3, U4, K_T, K_d, d)
     phid, thetad, psid, pd, qd, rd = attitude_equations(
-        phi, theta, p, q, r, U2, U3, U4, U_R, J_xx, J_yy, J_zz, J_r, body_torque=reaction
+        phi, theta, p, q, r, U2, U3, U4, U_R, J_xx, J_yy, J_zz, J_r, body_torque=body_torque
     )
     return [vx, vy, vz, phid, thetad, psid, pad, tad,
             ax / Mt, ay / Mt, az / Mt, pd, qd, rd, padd, tadd]
@@ -110,6 +122,7 @@ SPEC = ModelSpec(
     valid_ranges=VALID_RANGES,
     rotor_inputs=("U1", "U2", "U3", "U4"),
     planar=False,
+    disturbance_axes=SPATIAL_AXES,
     appendage_states=("phi_a", "theta_a", "phi_a_dot", "theta_a_dot"),
     appendage_inputs=("tau_ax", "tau_ay"),
     joint_stops=lambda p: tuple(

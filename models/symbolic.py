@@ -18,3 +18,29 @@ class sqrtp(sp.Function):
 
 class dsqrtp(sp.Function):
     """Derivative of :class:`sqrtp`: 1/(2√v), and 0 where the clamp is active."""
+
+
+def generalized_disturbance(q, point, angle, force, torque):
+    """Generalized forces of a force on a point and a torque on a body (virtual work).
+
+    δW = F·δr + τ·δθ, so Q = (∂r/∂q)ᵀ F + (∂θ/∂q)ᵀ τ: the force acts through the Jacobian of
+    its point of application, the torque through the body's angle (thesis-notes §16).
+
+    Parameters
+    ----------
+    q : sequence of sympy symbols
+        Generalized coordinates (length n).
+    point : sequence of sympy expressions
+        Position of the point the force acts on, as functions of q (length d).
+    angle : sympy expression
+        The angle of the body the torque acts on, as a function of q.
+    force : sequence (length d), torque : expression
+        The force's components along the axes of ``point`` and the torque.
+
+    Returns
+    -------
+    sympy Matrix (n, 1)
+    """
+    qv = sp.Matrix(q)
+    return (sp.Matrix(point).jacobian(qv).T * sp.Matrix(force)
+            + sp.Matrix([angle]).jacobian(qv).T * torque)

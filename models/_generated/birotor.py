@@ -24,6 +24,7 @@ def _dsqrtp_batch(v):
 STATE_NAMES = ('x', 'z', 'theta1', 'x_dot', 'z_dot', 'theta1_dot')
 INPUT_NAMES = ('F1', 'F2')
 PARAM_NAMES = ('M', 'I_M', 'L', 'g')
+DISTURBANCE_AXES = ('x', 'z', 'pitch')
 
 
 def f(x_, u_, p_):
@@ -94,3 +95,16 @@ def f_and_jacobians_batch(X, U, p_):
     Bo[:, 5, 0] = -c6
     Bo[:, 5, 1] = c6
     return fo, Ao, Bo
+
+
+def f_w(x_, u_, w_, p_):
+    """State derivative (n,) under the disturbance wrench w (DISTURBANCE_AXES order:
+    N on the force axes, N·m on the torque axes); affine in w, equal to f at w = 0."""
+    x, z, theta1, x_dot, z_dot, theta1_dot = x_
+    F1, F2 = u_
+    w_x, w_z, w_pitch = w_
+    M, I_M, L, g = p_
+    c0 = (1.0/(M))
+    c1 = F1 + F2
+    out = [x_dot, z_dot, theta1_dot, c0*(-c1*sin(theta1) + w_x), c0*(c1*cos(theta1) + w_z) - g, -((1/2)*L*(F1 - F2) - w_pitch)/I_M]
+    return out

@@ -24,6 +24,7 @@ def _dsqrtp_batch(v):
 STATE_NAMES = ('x', 'z', 'theta1', 'theta2', 'x_dot', 'z_dot', 'theta1_dot', 'theta2_dot')
 INPUT_NAMES = ('F1', 'F2', 'tau')
 PARAM_NAMES = ('M', 'm', 'I_M', 'L', 'h', 'l', 'g', 'joint_reaction')
+DISTURBANCE_AXES = ('x', 'z', 'pitch')
 
 
 def f(x_, u_, p_):
@@ -534,3 +535,82 @@ def f_and_jacobians_batch(X, U, p_):
     Bo[:, 7, 1] = -c170*c177
     Bo[:, 7, 2] = c104*c181
     return fo, Ao, Bo
+
+
+def f_w(x_, u_, w_, p_):
+    """State derivative (n,) under the disturbance wrench w (DISTURBANCE_AXES order:
+    N on the force axes, N·m on the torque axes); affine in w, equal to f at w = 0."""
+    x, z, theta1, theta2, x_dot, z_dot, theta1_dot, theta2_dot = x_
+    F1, F2, tau = u_
+    w_x, w_z, w_pitch = w_
+    M, m, I_M, L, h, l, g, joint_reaction = p_
+    c0 = M + m
+    c1 = (1.0/(c0))
+    c2 = sin(theta1)
+    c3 = F1 + F2
+    c4 = c2*c3
+    c5 = c2*h
+    c6 = m*((theta1_dot)*(theta1_dot))
+    c7 = c5*c6
+    c8 = cos(theta2)
+    c9 = l*m
+    c10 = c9*((theta2_dot)*(theta2_dot))
+    c11 = c10*c8
+    c12 = sin(theta2)
+    c13 = theta1 - theta2
+    c14 = cos(theta1)
+    c15 = c1*m
+    c16 = c12*c15
+    c17 = c15*c8
+    c18 = c14*c16 - c17*c2 + sin(c13)
+    c19 = ((h)*(h))
+    c20 = c19*m
+    c21 = c1*c19*((m)*(m))
+    c22 = ((c2)*(c2))*c21
+    c23 = ((c14)*(c14))*c21
+    c24 = (1.0/(4*I_M + c20 - c22 - c23))
+    c25 = c20*c24
+    c26 = ((c12)*(c12))*c15 + c15*((c8)*(c8)) - 1
+    c27 = (1.0/(((c18)*(c18))*c25 + c26))
+    c28 = F1 - F2
+    c29 = 2*L
+    c30 = c0*g
+    c31 = c14*c3
+    c32 = c6*h
+    c33 = c14*c32
+    c34 = c10*c12
+    c35 = 2*c30 - 2*c31 + c33 + 2*c34 - 2*w_z
+    c36 = c15*c5
+    c37 = c35*c36
+    c38 = joint_reaction*tau
+    c39 = c5*m
+    c40 = c39*g
+    c41 = -2*c11 - 2*c4 + c7 + 2*w_x
+    c42 = c14*h
+    c43 = c15*c41*c42
+    c44 = cos(c13)
+    c45 = c10*c44*h
+    c46 = 4*c38 + 2*c40 + c43 + 2*c45 - 4*w_pitch
+    c47 = c28*c29 - c37 + c46
+    c48 = c24*c9*h
+    c49 = c18*c48
+    c50 = c47*c49
+    c51 = c17*l
+    c52 = c35*c51
+    c53 = c8*c9*g
+    c54 = c32*c44*l
+    c55 = c16*c41*l
+    c56 = 2*c53 + c54 - c55 + 2*tau
+    c57 = -c52 + c56
+    c58 = (1.0/(l))
+    c59 = (1/2)*c58
+    c60 = -c18
+    c61 = c25*((c60)*(c60)) + c26
+    c62 = -c35
+    c63 = c28*c29 + c36*c62 + c46
+    c64 = (-c49*c63 + c57)/c61
+    c65 = c58*h
+    c66 = c18*c64*c65
+    c67 = (1/2)*c24
+    out = [x_dot, z_dot, theta1_dot, theta2_dot, c1*(-c11 + c12*c27*c59*(-c50 + c57) - c4 + c42*c67*m*(c47 + c66) + (1/2)*c7 + w_x), -c1*(c30 - c31 + (1/2)*c33 + c34 - c39*c67*(-c60*c65*(c48*c60*c63 + c51*c62 + c56)/c61 + c63) + c59*c64*c8 - w_z), -((1/2)*L*c28 - 1/4*c37 + c38 + (1/2)*c40 + (1/4)*c43 + (1/2)*c45 + (1/4)*c66 - w_pitch)/(I_M + (1/4)*c20 - 1/4*c22 - 1/4*c23), -c27*(-1/2*c50 - 1/2*c52 + c53 + (1/2)*c54 - 1/2*c55 + tau)/(((l)*(l))*m)]
+    return out

@@ -24,6 +24,7 @@ def _dsqrtp_batch(v):
 STATE_NAMES = ('x', 'y', 'z', 'phi', 'theta', 'psi', 'vx', 'vy', 'vz', 'p', 'q', 'r')
 INPUT_NAMES = ('U1', 'U2', 'U3', 'U4')
 PARAM_NAMES = ('M', 'J_xx', 'J_yy', 'J_zz', 'J_r', 'K_T', 'K_d', 'd', 'g')
+DISTURBANCE_AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 
 
 def f(x_, u_, p_):
@@ -267,3 +268,35 @@ def f_and_jacobians_batch(X, U, p_):
     Bo[:, 10, 3] = -c65*c66
     Bo[:, 11, 3] = c45
     return fo, Ao, Bo
+
+
+def f_w(x_, u_, w_, p_):
+    """State derivative (n,) under the disturbance wrench w (DISTURBANCE_AXES order:
+    N on the force axes, N·m on the torque axes); affine in w, equal to f at w = 0."""
+    x, y, z, phi, theta, psi, vx, vy, vz, p, q, r = x_
+    U1, U2, U3, U4 = u_
+    w_x, w_y, w_z, w_roll, w_pitch, w_yaw = w_
+    M, J_xx, J_yy, J_zz, J_r, K_T, K_d, d, g = p_
+    c0 = tan(theta)
+    c1 = sin(phi)
+    c2 = c1*q
+    c3 = cos(phi)
+    c4 = c3*r
+    c5 = cos(theta)
+    c6 = (1.0/(M))
+    c7 = sin(psi)
+    c8 = cos(psi)
+    c9 = c3*sin(theta)
+    c10 = -J_zz
+    c11 = (1.0/(K_T))
+    c12 = 1.4142135623731*c11/d
+    c13 = U2*c12
+    c14 = U3*c12
+    c15 = -c14
+    c16 = U4/K_d
+    c17 = -U1*c11 + c16
+    c18 = -c13
+    c19 = U1*c11 + c16
+    c20 = J_r*(_sqrtp(-1/4*c13 - 1/4*c15 - 1/4*c17) - _sqrtp((1/4)*c13 + (1/4)*c14 + (1/4)*c19) + _sqrtp(-1/4*c14 - 1/4*c17 - 1/4*c18) - _sqrtp((1/4)*c15 + (1/4)*c18 + (1/4)*c19))
+    out = [vx, vy, vz, c0*c2 + c0*c4 + p, -c1*r + c3*q, (c2 + c4)/c5, -c6*(U1*(c1*c7 + c8*c9) - w_x), c6*(U1*(c1*c8 - c7*c9) + w_y), -c6*(U1*c3*c5 - w_z) + g, (U2 - c20*q + q*r*(J_yy + c10) + w_roll)/J_xx, (U3 + c20*p - p*r*(J_xx + c10) + w_pitch)/J_yy, (U4 + p*q*(J_xx - J_yy) + w_yaw)/J_zz]
+    return out

@@ -24,6 +24,7 @@ def _dsqrtp_batch(v):
 STATE_NAMES = ('x', 'y', 'z', 'phi', 'theta', 'psi', 'phi_a', 'theta_a', 'vx', 'vy', 'vz', 'p', 'q', 'r', 'phi_a_dot', 'theta_a_dot')
 INPUT_NAMES = ('U1', 'U2', 'U3', 'U4', 'tau_ax', 'tau_ay')
 PARAM_NAMES = ('M', 'm', 'l', 'I_px', 'I_py', 'J_xx', 'J_yy', 'J_zz', 'J_r', 'K_T', 'K_d', 'd', 'g', 'joint_reaction')
+DISTURBANCE_AXES = ('x', 'y', 'z', 'roll', 'pitch', 'yaw')
 
 
 def f(x_, u_, p_):
@@ -560,3 +561,75 @@ def f_and_jacobians_batch(X, U, p_):
     Bo[:, 15, 0] = -c26*c65
     Bo[:, 15, 5] = c34
     return fo, Ao, Bo
+
+
+def f_w(x_, u_, w_, p_):
+    """State derivative (n,) under the disturbance wrench w (DISTURBANCE_AXES order:
+    N on the force axes, N·m on the torque axes); affine in w, equal to f at w = 0."""
+    x, y, z, phi, theta, psi, phi_a, theta_a, vx, vy, vz, p, q, r, phi_a_dot, theta_a_dot = x_
+    U1, U2, U3, U4, tau_ax, tau_ay = u_
+    w_x, w_y, w_z, w_roll, w_pitch, w_yaw = w_
+    M, m, l, I_px, I_py, J_xx, J_yy, J_zz, J_r, K_T, K_d, d, g, joint_reaction = p_
+    c0 = tan(theta)
+    c1 = sin(phi)
+    c2 = c1*q
+    c3 = cos(phi)
+    c4 = c3*r
+    c5 = cos(theta)
+    c6 = M + m
+    c7 = (1.0/(c6))
+    c8 = sin(psi)
+    c9 = c1*c8
+    c10 = sin(theta)
+    c11 = cos(psi)
+    c12 = c11*c3
+    c13 = c10*c12 + c9
+    c14 = U1*c13
+    c15 = ((phi_a_dot)*(phi_a_dot))
+    c16 = cos(phi_a)
+    c17 = sin(theta_a)
+    c18 = c16*c17
+    c19 = ((theta_a_dot)*(theta_a_dot))
+    c20 = cos(theta_a)
+    c21 = sin(phi_a)
+    c22 = c20*c21
+    c23 = 2*phi_a_dot*theta_a_dot
+    c24 = c3*c5
+    c25 = U1*c24
+    c26 = c25 - w_z
+    c27 = c14 - w_x
+    c28 = -c27
+    c29 = c20*c28
+    c30 = (1.0/(M))
+    c31 = c30/l
+    c32 = c31/c16
+    c33 = c30*c6
+    c34 = c23*tan(phi_a) + c33*tau_ay/I_py
+    c35 = c16*c20
+    c36 = c22*c26
+    c37 = c1*c11
+    c38 = c3*c8
+    c39 = -c10*c38 + c37
+    c40 = U1*c39 + w_y
+    c41 = c17*c21
+    c42 = c16*c19
+    c43 = -c21*c42 + c33*tau_ax/I_px
+    c44 = c31*(c16*c40 + c28*c41 - c36) + c43
+    c45 = l*m
+    c46 = -c32*(c17*c26 + c29) + c34
+    c47 = c31*(c16*c40 - c27*c41 - c36) + c43
+    c48 = -J_zz
+    c49 = c17*tau_ax
+    c50 = c20*tau_ax
+    c51 = (1.0/(K_T))
+    c52 = 1.4142135623731*c51/d
+    c53 = U2*c52
+    c54 = U3*c52
+    c55 = -c54
+    c56 = U4/K_d
+    c57 = -U1*c51 + c56
+    c58 = -c53
+    c59 = U1*c51 + c56
+    c60 = J_r*(_sqrtp(-1/4*c53 - 1/4*c55 - 1/4*c57) - _sqrtp((1/4)*c53 + (1/4)*c54 + (1/4)*c59) + _sqrtp(-1/4*c54 - 1/4*c57 - 1/4*c58) - _sqrtp((1/4)*c55 + (1/4)*c58 + (1/4)*c59))
+    out = [vx, vy, vz, c0*c2 + c0*c4 + p, -c1*r + c3*q, (c2 + c4)/c5, phi_a_dot, theta_a_dot, c7*(-c14 + c45*(c15*c18 + c18*c19 + c22*c23 - c35*(-c32*(c17*c26 + c29) + c34) + c41*c44) + w_x), c7*(c40 - c45*(c15*c21 - c16*c44)), c7*(-c25 + c45*(c15*c35 + c18*c46 + c20*c42 + c22*c47 - c23*c41) + c6*g + w_z), (U2 - c60*q - joint_reaction*(c10*c49 + c11*c5*c50 + c5*c8*tau_ay) + q*r*(J_yy + c48) + w_roll)/J_xx, (U3 + c60*p - joint_reaction*(-c1*c49*c5 + c50*(c10*c37 - c38) + tau_ay*(c10*c9 + c12)) - p*r*(J_xx + c48) + w_pitch)/J_yy, (U4 + joint_reaction*(-c13*c50 + c24*c49 + c39*tau_ay) + p*q*(J_xx - J_yy) + w_yaw)/J_zz, c47, c46]
+    return out
