@@ -505,7 +505,7 @@ def test_turbulence_same_seed_same_series_another_seed_another():
 
 def test_turbulence_is_stationary_from_its_first_sample_and_active_over_its_window():
     m = models.get("birotor")
-    firsts = np.array([schedule(m, {**TURB, "start": 3.0, "duration": 1.0, "seed": s})
+    firsts = np.array([schedule(m, {**TURB, "start": 3.0, "duration": 0.01, "seed": s})
                        .wrench_at([3.0])[0, 0] for s in range(2000)])
     assert firsts.std() == pytest.approx(1.5, rel=0.05)  # 2000 draws: sd of the sd ≈ 1.6 %
     one = schedule(m, {**TURB, "start": 3.0, "duration": 1.0})
