@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from . import birotor, birotor_appendage, quadrotor, quadrotor_appendage
 from .discretize import DiscreteModel, zoh
+from .disturbances import Disturbance, DisturbanceSchedule
 from .errors import ConfigError
 from .model import Model, build
 from .parameters import G, PRESETS, TABLE_4_1, TS
@@ -46,5 +47,6 @@ def get(name: str, preset: str = "thesis", **overrides: float) -> Model:
     return build(spec, preset, **overrides)
 
 
-__all__ = ["ConfigError", "CONVENTIONAL_OF", "DiscreteModel", "G", "Model", "ModelSpec",
-           "NAMES", "PRESETS", "Plant", "SPECS", "TABLE_4_1", "TS", "get", "zoh"]
+__all__ = ["ConfigError", "CONVENTIONAL_OF", "DiscreteModel", "Disturbance",
+           "DisturbanceSchedule", "G", "Model", "ModelSpec", "NAMES", "PRESETS", "Plant", "SPECS",
+           "TABLE_4_1", "TS", "get", "zoh"]
