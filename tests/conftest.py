@@ -94,7 +94,8 @@ def make_session(server, model: str = "birotor_appendage", *, duration: float | 
                  debounce_s: float = 0.005, **kw):
     """A browser-less Session on ``server`` with its first run done."""
     from workbench.apps.gui.session import Session
-    from workbench.apps.gui.settings import Settings, default_scenario
+    from workbench.apps.gui.settings import Settings
+    from workbench.apps.gui.settings.vehicle import default_scenario
 
     n = next(_session_count)
     settings = kw.pop("settings", None)

@@ -260,7 +260,7 @@ def test_a_design_study_run_in_the_browser_draws_its_heatmap_and_loads_a_cell():
                      "'cell: appendage mass (kg)']/ancestor::div[contains(@class,"
                      "'mantine-Flex-root')][1]//input").first.click()
         page.get_by_role("option", name="0.5", exact=True).click()
-        _wait_until(lambda: session.panels.study_pick[0].value == "0.5", 30,
+        _wait_until(lambda: session.panels.study.pick[0].value == "0.5", 30,
                     "the picked cell")
         page.get_by_role("button", name="Load this case (with its partner)").click()
         _wait_until(lambda: session.partner is not None

@@ -24,9 +24,16 @@ import models
 from models import ConfigError
 from workbench import Scenario
 from workbench.engine import results
-from workbench.apps.gui import settings as gs
+from workbench.engine.scenario import CONTROLLERS
 import planner
-from workbench.apps.gui.settings import PLANNER_VEHICLES, Settings, planner_map
+from workbench.apps.gui.settings import Settings
+from workbench.apps.gui.settings.fields import FieldRange, check_number
+from workbench.apps.gui.settings.planner import PLANNER_VEHICLES, planner_map
+from workbench.apps.gui.settings.vehicle import (DURATION, NC, NP, REFERENCE, TAU_MAX,
+                                                 TAU_RATE_MAX, angle_range, angle_states,
+                                                 has_appendage, position_states)
+from workbench.apps.gui.settings.view import SPEED
+from workbench.apps.gui.settings.weights import LOG_MAX, LOG_MIN, WEIGHT_LOG
 
 viser = pytest.importorskip("viser")
 
@@ -51,12 +58,12 @@ so a browser sends any float; the Settings API itself also sees other types)."""
 MODEL = st.sampled_from(models.NAMES)
 
 
-def _controls(model: str) -> list[tuple[str, gs.FieldRange]]:
-    out = [("duration", gs.DURATION), ("mpc.Np", gs.NP), ("mpc.Nc", gs.NC)]
-    out += [(f"initial.{n}", gs.angle_range(n)) for n in gs.angle_states(model)]
-    out += [(f"reference.{n}", gs.REFERENCE) for n in gs.position_states(model)]
-    if gs.has_appendage(model):
-        out += [("limits.tau_max", gs.TAU_MAX), ("limits.tau_rate_max", gs.TAU_RATE_MAX)]
+def _controls(model: str) -> list[tuple[str, FieldRange]]:
+    out = [("duration", DURATION), ("mpc.Np", NP), ("mpc.Nc", NC)]
+    out += [(f"initial.{n}", angle_range(n)) for n in angle_states(model)]
+    out += [(f"reference.{n}", REFERENCE) for n in position_states(model)]
+    if has_appendage(model):
+        out += [("limits.tau_max", TAU_MAX), ("limits.tau_rate_max", TAU_RATE_MAX)]
     return out
 
 
@@ -82,7 +89,7 @@ def operations(draw):
         return kind, model, (matrix, name, draw(BROWSER))
     if kind == "choice":
         key = draw(st.sampled_from(["preset", "controller"]))
-        value = draw(st.one_of(st.sampled_from(list(models.PRESETS) + list(gs.CONTROLLERS)),
+        value = draw(st.one_of(st.sampled_from(list(models.PRESETS) + list(CONTROLLERS)),
                                BROWSER.filter(lambda v: not isinstance(v, (list, dict)))))
         return kind, draw(MODEL), (key, value)
     if kind == "model":
@@ -101,7 +108,7 @@ def _apply(s: Settings, kind: str, args: tuple):
         return None, s.set_choice(*args)
     if kind == "model":
         return None, s.set_model(*args)
-    s.speed, warning = gs.check_number("speed", args[0], gs.SPEED)
+    s.speed, warning = check_number("speed", args[0], SPEED)
     return s.speed, warning
 
 
@@ -132,11 +139,11 @@ def test_settings_refuse_or_accept_in_range(fuzz, ops):
                 else:
                     assert value == raw
             elif kind == "weight":
-                assert gs.LOG_MIN <= value <= gs.LOG_MAX
+                assert LOG_MIN <= value <= LOG_MAX
                 if warning:
                     assert f"weights.{args[0]}[{args[1]}]" in warning
             elif kind == "speed":
-                assert gs.SPEED.low <= value <= gs.SPEED.high
+                assert SPEED.low <= value <= SPEED.high
             # What the settings hold is always a scenario the engine reads (or refuses
             # with a field-naming error, e.g. a rate limit kept for an MPC switched off).
             try:
@@ -158,13 +165,13 @@ def session(server):
 
 
 def _handles(panels):
-    out = [("duration", panels.duration, gs.DURATION), ("speed", panels.speed, gs.SPEED),
-           ("mpc.Np", panels.np_, gs.NP), ("mpc.Nc", panels.nc, gs.NC),
-           ("limits.tau_max", panels.tau_max, gs.TAU_MAX)]
-    out += [(f"weights.Q[{n}]", h, gs.WEIGHT_LOG) for n, h in panels.q.items()]
-    out += [(f"weights.R[{n}]", h, gs.WEIGHT_LOG) for n, h in panels.r.items()]
-    out += [(f"initial.{n}", h, gs.angle_range(n)) for n, h in panels.initial.items()]
-    out += [(f"reference.{n}", h, gs.REFERENCE) for n, h in panels.reference.items()]
+    out = [("duration", panels.vehicle.duration, DURATION), ("speed", panels.playback.speed, SPEED),
+           ("mpc.Np", panels.vehicle.np_, NP), ("mpc.Nc", panels.vehicle.nc, NC),
+           ("limits.tau_max", panels.limits.tau_max, TAU_MAX)]
+    out += [(f"weights.Q[{n}]", h, WEIGHT_LOG) for n, h in panels.weights.q.items()]
+    out += [(f"weights.R[{n}]", h, WEIGHT_LOG) for n, h in panels.weights.r.items()]
+    out += [(f"initial.{n}", h, angle_range(n)) for n, h in panels.vehicle.initial.items()]
+    out += [(f"reference.{n}", h, REFERENCE) for n, h in panels.vehicle.reference.items()]
     return out
 
 
@@ -264,7 +271,7 @@ def test_import_refuses_with_a_message_or_loads(fuzz, session, case):
             assert s.planner["map"] in planner.list_maps(None)
             omap = planner_map(s.planner)  # its start and goal are free points of its map
             assert s.planner["model"] in (None, *PLANNER_VEHICLES[omap.dim])
-            assert gs.SPEED.low <= s.speed <= gs.SPEED.high
+            assert SPEED.low <= s.speed <= SPEED.high
         else:
             assert session.message.startswith("import: "), session.message
             assert session.settings.to_dict() == before
@@ -282,7 +289,7 @@ def test_import_refuses_with_a_message_or_loads(fuzz, session, case):
 def test_upload_refuses_with_a_message_or_loads(fuzz, session, content, name):
     with fuzz.case():
         before = session.settings.to_dict()
-        ok = session.panels.import_upload(name, content)
+        ok = session.panels.files.import_upload(name, content)
         assert session.wait_idle(30)
         if not ok:
             assert session.message.startswith("import: "), session.message
@@ -302,15 +309,15 @@ def test_oversize_and_binary_uploads_are_refused(fuzz, session):
                 ("deep.json", b"[" * 100_000 + b"]" * 100_000, "nested too deeply"),
                 ("prog.py", good, "import takes"),
                 ("s.json", "not bytes", "no file content")]:
-            assert not session.panels.import_upload(name, content)
+            assert not session.panels.files.import_upload(name, content)
             assert session.message.startswith("import: file: ") and expect in session.message, \
                 session.message
             assert session.settings.to_dict() == before
         # The shown name is the base name only: never a path.
-        assert not session.panels.import_upload("../../secret/x.json", b"{")
+        assert not session.panels.files.import_upload("../../secret/x.json", b"{")
         assert "'../" not in session.message and "x.json is not valid JSON" in session.message
         # A good file still loads.
-        assert session.panels.import_upload("ok.json", good), session.message
+        assert session.panels.files.import_upload("ok.json", good), session.message
         assert session.wait_idle(30)
         assert session.settings.model == "birotor"
 
@@ -327,14 +334,14 @@ def test_map_choice_is_a_shipped_name_never_a_path(fuzz, server, tmp_path):
             before = s.settings.to_dict()
             for ref in (str(evil), str(tmp_path / "evil"), "../maps/thesis", "/etc/passwd",
                         "thesis.json", "", "THESIS"):
-                s.panels._planner_change(map=ref, start=None, goal=None)
+                s.panels.planner.set_options(map=ref, start=None, goal=None)
                 assert s.wait_idle(30)
                 assert s.message.startswith("planner.map: ") and "not a shipped map" in s.message
                 assert s.settings.to_dict() == before
                 with pytest.raises(ConfigError):
                     load_shipped_map(ref)
             for name in planner.list_maps(None):  # every shipped map is a valid choice
-                s.panels._planner_change(map=name, start=None, goal=None, plan=False)
+                s.panels.planner.set_options(map=name, start=None, goal=None, plan=False)
                 assert s.settings.planner["map"] == name
             # A file (or the browser's stored settings) naming a path is refused as a whole.
             exported = _exported(s)

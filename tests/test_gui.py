@@ -25,7 +25,9 @@ from workbench.engine import closed_loop as engine  # noqa: E402
 from workbench.apps.gui import scene as gs  # noqa: E402
 from workbench.apps.gui.app import WorkbenchApp  # noqa: E402
 from workbench.apps.gui.worker import Worker  # noqa: E402
-from workbench.apps.gui.settings import LOG_MIN, Settings, transfer  # noqa: E402
+from workbench.apps.gui.settings import Settings  # noqa: E402
+from workbench.apps.gui.settings.weights import LOG_MIN  # noqa: E402
+from workbench.engine.scenario import transfer  # noqa: E402
 
 import models  # noqa: E402
 
@@ -43,33 +45,33 @@ def session(server):
 def test_weight_slider_reruns_engine_with_new_weight(session):
     first = session.result
     assert first is not None and first.status == "ok"
-    runs, plots = session.runs_done, session.panels.plot.updates
-    metrics_before = session.panels.metrics.content
-    y_before = np.array(session.panels.plot.figure.data[0]["y"])
+    runs, plots = session.runs_done, session.panels.results.plot.updates
+    metrics_before = session.panels.results.metrics.content
+    y_before = np.array(session.panels.results.plot.figure.data[0]["y"])
 
-    session.panels.q["x"].value = -0.5  # log₁₀: Q[x] = 0.316
+    session.panels.weights.q["x"].value = -0.5  # log₁₀: Q[x] = 0.316
     assert session.wait_idle(30)
 
     r = session.result
     assert r is not first and session.runs_done == runs + 1, session.message
     assert r.Q[0, 0] == pytest.approx(10 ** -0.5, rel=1e-3)
     assert session.settings.scenario["weights"]["Q"][0] == pytest.approx(0.3162)
-    assert session.panels.weights_note.content.startswith("Q = diag(0.3162, 1, 1, 0.1,")
+    assert session.panels.weights.note.content.startswith("Q = diag(0.3162, 1, 1, 0.1,")
     # the same engine the CLI runs, with the new weights
-    assert session.panels.plot.updates == plots + 1
-    assert not np.allclose(np.array(session.panels.plot.figure.data[0]["y"]), y_before)
-    assert session.panels.metrics.content != metrics_before
+    assert session.panels.results.plot.updates == plots + 1
+    assert not np.allclose(np.array(session.panels.results.plot.figure.data[0]["y"]), y_before)
+    assert session.panels.results.metrics.content != metrics_before
     assert session.latencies_ms[-1] > 0
 
 
 def test_value_outside_slider_range_is_clipped_with_message(session):
-    session.panels.q["theta2"].value = 12.0  # typed into the number box beside the slider
+    session.panels.weights.q["theta2"].value = 12.0  # typed into the number box beside the slider
     assert session.wait_idle(30)
     assert "weights.Q[theta2]" in session.message and "[-4, 3]" in session.message
-    assert session.panels.q["theta2"].value == pytest.approx(3.0)  # put back in range
+    assert session.panels.weights.q["theta2"].value == pytest.approx(3.0)  # put back in range
     assert session.result.Q[3, 3] == pytest.approx(1000.0)
 
-    session.panels.duration.value = 1e9
+    session.panels.vehicle.duration.value = 1e9
     assert session.wait_idle(30)
     assert "duration" in session.message and "[1, 60] s" in session.message
     assert session.result.scenario.duration == 60.0
@@ -78,7 +80,7 @@ def test_value_outside_slider_range_is_clipped_with_message(session):
 def test_not_a_number_is_refused_and_settings_kept(session):
     before = json.dumps(session.settings.to_dict(), sort_keys=True)
     runs = session.runs_done
-    session.panels.r["tau"].value = math.nan
+    session.panels.weights.r["tau"].value = math.nan
     assert session.wait_idle(10)
     assert "weights.R[tau]" in session.message and "finite" in session.message
     assert json.dumps(session.settings.to_dict(), sort_keys=True) == before
@@ -87,19 +89,19 @@ def test_not_a_number_is_refused_and_settings_kept(session):
 
 def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
     # The thesis' first-approach weights (θ2, θ̇2 unweighted, τ at 0.01) fly from 5°...
-    for handle, value in ((session.panels.q["theta2"], LOG_MIN),
-                          (session.panels.q["theta2_dot"], LOG_MIN),
-                          (session.panels.r["tau"], -2.0)):
+    for handle, value in ((session.panels.weights.q["theta2"], LOG_MIN),
+                          (session.panels.weights.q["theta2_dot"], LOG_MIN),
+                          (session.panels.weights.r["tau"], -2.0)):
         handle.value = value
         assert session.wait_idle(30)
     good = session.result
     assert good.status == "ok" and good.Q[3, 3] == 0.0
-    session.panels.initial["theta1"].value = 40.0  # ... and tip the appendage over from 40°
+    session.panels.vehicle.initial["theta1"].value = 40.0  # ... and tip the appendage over from 40°
     assert session.wait_idle(30)
     assert session.result is good
     assert session.failed is not None and session.failed.status == "diverged"
     assert "diverged" in session.message and "kept" in session.message
-    labels = [t["name"] for t in session.panels.plot.figure.data]
+    labels = [t["name"] for t in session.panels.results.plot.figure.data]
     assert any("not kept" in name for name in labels)
     exported = json.loads(session.export_json())
     assert exported["result"]["status"] == "ok"  # export holds the good run
@@ -108,9 +110,9 @@ def test_diverging_run_is_a_message_and_the_last_good_result_stays(session):
 def test_bounds_exceeded_are_said_and_tabled_while_the_run_stays_ok(session):
     # The thesis' first-approach weights (θ2, θ̇2 unweighted, τ at 0.01) fly from 5°, but
     # swing the appendage past its joint range and ask more than its ±5 N·m (issue 14).
-    for handle, value in ((session.panels.q["theta2"], LOG_MIN),
-                          (session.panels.q["theta2_dot"], LOG_MIN),
-                          (session.panels.r["tau"], -2.0)):
+    for handle, value in ((session.panels.weights.q["theta2"], LOG_MIN),
+                          (session.panels.weights.q["theta2_dot"], LOG_MIN),
+                          (session.panels.weights.r["tau"], -2.0)):
         handle.value = value
         assert session.wait_idle(30)
     r = session.result
@@ -122,23 +124,24 @@ def test_bounds_exceeded_are_said_and_tabled_while_the_run_stays_ok(session):
     assert session.messages[-1][0] == "warning"
     assert session.panels.status.content.startswith("**warning:** ")
     # the metrics: the excess beyond its bound per bounded state, and per bounded input
-    md = session.panels.metrics.content
+    md = session.panels.results.metrics.content
     assert "| beyond bound |" in md.splitlines()[2]
     row = {line.split("|")[1].strip(): line for line in md.splitlines() if line.startswith("| ")}
     assert row["theta2"].endswith(f"| **{math.degrees(r.violations['theta2']):.3g}°** |")
     assert row["theta1"].endswith("| 0 |")  # bounded, within its bound
-    session.panels.signal_boxes["x_dot"].value = True  # plot a rate: it has no bound
+    session.panels.results.signal_boxes["x_dot"].value = True  # plot a rate: it has no bound
     assert session.wait_idle(30)
-    assert "| x_dot |" in session.panels.metrics.content
-    assert session.panels.metrics.content.split("| x_dot |")[1].split("\n")[0].endswith("| — |")
+    metrics = session.panels.results.metrics.content
+    assert "| x_dot |" in metrics
+    assert metrics.split("| x_dot |")[1].split("\n")[0].endswith("| — |")
     assert f"inputs beyond bounds (N, N·m): F1 0, F2 0, tau **{r.violations['tau']:.3g}**" in md
     assert "thrust total variation" in md
 
-    session.panels.reset.value = True  # the browser's defaults fly within the bounds
+    session.panels.weights.reset.value = True  # the browser's defaults fly within the bounds
     assert session.wait_idle(30)
     assert session.result is not r and not engine.exceeded(session.result)
     assert "bounds exceeded" not in session.message and session.messages[-1][0] == "info"
-    md = session.panels.metrics.content
+    md = session.panels.results.metrics.content
     assert "inputs beyond bounds (N, N·m): F1 0, F2 0, tau 0" in md
     rows = [line for line in md.splitlines() if line.startswith("| ") and "state" not in line]
     assert rows and all(line.endswith(("| 0 |", "| — |")) for line in rows), rows
@@ -160,20 +163,21 @@ def test_a_failed_run_after_a_model_switch_shows_the_new_vehicle_alone(server, m
     monkeypatch.setattr(engine, "run", run)
     s = make_session(server, "birotor")
     try:
-        s.panels.initial["theta1"].value = 40.0  # flies on the conventional bi-rotor
+        s.panels.vehicle.initial["theta1"].value = 40.0  # flies on the conventional bi-rotor
         assert s.wait_idle(30) and s.result.status == "ok", s.message
         good = s.result
-        s.panels.model.value = TITLES["birotor_appendage"]  # θ1(0) = 40° goes along: diverges
+        # θ1(0) = 40° goes along: diverges
+        s.panels.vehicle.model.value = TITLES["birotor_appendage"]
         assert s.wait_idle(30)
         assert s.result is good and s.failed.model.name == "birotor_appendage"
         assert s.failed.status == "diverged"
         assert "diverged" in s.message and "kept" in s.message
         assert f"shown for {TITLES['birotor_appendage']} alone" in s.message
-        fig = s.panels.plot.figure
+        fig = s.panels.results.plot.figure
         assert {t["name"] for t in fig.data} == {"diverged (not kept)"}  # one vehicle only
         titles = [a["text"] for a in fig.spec["layout"]["annotations"]]
         assert "theta2 (deg)" in titles and "tau (N·m)" in titles
-        assert "birotor (w/o appendage)" not in s.panels.metrics.content
+        assert "birotor (w/o appendage)" not in s.panels.results.metrics.content
         assert [track.model_name for track, _, _ in s.tracks()] == ["birotor_appendage"]
         assert [m for m, _, _ in s.view._layout] == ["birotor_appendage"]  # the 3-D view
         assert json.loads(s.export_json())["result"]["model"] == "birotor"  # still kept
@@ -186,14 +190,14 @@ def test_two_sessions_do_not_see_each_other(server):
     try:
         b_settings = json.dumps(b.settings.to_dict(), sort_keys=True)
         b_result, b_runs = b.result, b.runs_done
-        a.panels.q["z"].value = 1.5
-        a.panels.reference["x"].value = 0.5
+        a.panels.weights.q["z"].value = 1.5
+        a.panels.vehicle.reference["x"].value = 0.5
         assert a.wait_idle(30) and b.wait_idle(5)
         assert a.result.Q[1, 1] == pytest.approx(10 ** 1.5, rel=1e-3), a.message
         assert a.result.scenario.reference == {"x": 0.5}
         assert b.result is b_result and b.runs_done == b_runs
         assert json.dumps(b.settings.to_dict(), sort_keys=True) == b_settings
-        assert b.panels.q["z"].value == pytest.approx(0.0)
+        assert b.panels.weights.q["z"].value == pytest.approx(0.0)
     finally:
         a.close(), b.close()
 
@@ -240,9 +244,9 @@ def test_newest_request_wins_and_cancels_the_running_one():
 
 def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, session, tmp_path,
                                                                     capsys):
-    session.panels.q["theta1"].value = 0.5
-    session.panels.tau_on.value = True
-    session.panels.tau_max.value = 4.0
+    session.panels.weights.q["theta1"].value = 0.5
+    session.panels.limits.tau_on.value = True
+    session.panels.limits.tau_max.value = 4.0
     assert session.wait_idle(30)
     assert session.result.scenario.limits == {"tau_max": 4.0}
     path = tmp_path / "tuned.json"
@@ -265,8 +269,8 @@ def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, sessi
         assert other.wait_idle(30)
         assert other.settings.to_dict() == session.settings.to_dict()
         np.testing.assert_array_equal(other.result.sim.x, session.result.sim.x)
-        assert other.panels.q["theta1"].value == pytest.approx(0.5)
-        assert other.panels.tau_on.value is True
+        assert other.panels.weights.q["theta1"].value == pytest.approx(0.5)
+        assert other.panels.limits.tau_on.value is True
         assert not other.import_text("{not json", filename="broken.json")
         assert "import" in other.message and other.settings.to_dict() == session.settings.to_dict()
     finally:
@@ -275,47 +279,47 @@ def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, sessi
 
 def test_teaching_preset_loads_a_table_row(session):
     panels = session.panels
-    exp_label = next(k for k in panels.experiment.options if k.startswith("table_6_1"))
-    panels.experiment.value = exp_label
-    row = next(k for k in panels.exp_run.options if k.startswith("3 — w/ appendage"))
-    panels.exp_run.value = row
+    exp_label = next(k for k in panels.presets.experiment.options if k.startswith("table_6_1"))
+    panels.presets.experiment.value = exp_label
+    row = next(k for k in panels.presets.exp_run.options if k.startswith("3 — w/ appendage"))
+    panels.presets.exp_run.value = row
     assert session.wait_idle(30)
     scn = session.result.scenario
     assert scn.model == "birotor_appendage" and scn.initial == {"theta1": 5.0}
     assert session.result.Q[2, 2] == pytest.approx(10.0)  # row 3 weighs θ1 by 10
-    assert panels.q["theta1"].value == pytest.approx(1.0)
+    assert panels.weights.q["theta1"].value == pytest.approx(1.0)
     assert "loaded preset" in session.message
 
 
 def test_compare_overlays_the_conventional_vehicle(session):
-    session.panels.compare.value = True
+    session.panels.vehicle.compare.value = True
     assert session.wait_idle(30)
     assert session.partner is not None and session.partner.model.name == "birotor"
     assert session.partner.scenario.initial == session.result.scenario.initial
-    names = {t["name"] for t in session.panels.plot.figure.data}
+    names = {t["name"] for t in session.panels.results.plot.figure.data}
     assert len(names) == 2
-    assert "w/o appendage" in session.panels.metrics.content
+    assert "w/o appendage" in session.panels.results.metrics.content
 
 
 def test_model_switch_rebuilds_sliders_by_state_name(session):
     title = models.SPECS["quadrotor"].title
-    session.panels.model.value = title
+    session.panels.vehicle.model.value = title
     assert session.wait_idle(30)
-    assert list(session.panels.q) == list(models.SPECS["quadrotor"].state_names)
-    assert list(session.panels.r) == ["U1", "U2", "U3", "U4"]
+    assert list(session.panels.weights.q) == list(models.SPECS["quadrotor"].state_names)
+    assert list(session.panels.weights.r) == ["U1", "U2", "U3", "U4"]
     assert session.result.model.name == "quadrotor"
-    assert not session.panels.limits_folder.visible  # no appendage
+    assert not session.panels.limits.folder.visible  # no appendage
 
 
 def test_mpc_controller_runs_or_says_why(session):
-    session.panels.duration.value = 3.0
-    session.panels.controller.value = "A-MPC"
+    session.panels.vehicle.duration.value = 3.0
+    session.panels.vehicle.controller.value = "A-MPC"
     assert session.wait_idle(60)
     if session.result.scenario.controller == "ampc":
         assert session.result.status == "ok"
-        assert not session.panels.np_.disabled
-        session.panels.np_.value = 20
-        session.panels.rate_on.value = True
+        assert not session.panels.vehicle.np_.disabled
+        session.panels.vehicle.np_.value = 20
+        session.panels.limits.rate_on.value = True
         assert session.wait_idle(60)
         assert session.result.scenario.mpc["Np"] == 20
         assert "tau_rate_max" in session.result.scenario.limits
@@ -338,17 +342,17 @@ def test_planner_graph_start_goal_and_flight(session):
     obstacle = session.planner.omap.obstacles[0]
     inside = ((obstacle.xmin + obstacle.xmax) / 2, (obstacle.zmin + obstacle.zmax) / 2)
     before = json.dumps(session.settings.planner)
-    session.panels.start.value = inside
+    session.panels.planner.start.value = inside
     assert session.wait_idle(30)
     assert "start" in session.message  # not in free space: a message, nothing lost
     assert session.planner.plan is ps.plan or not session.planner.plan.found
     assert json.dumps(session.settings.planner) == before  # the bad point was not kept
-    session.panels.start.value = (2.5, 2.0)
+    session.panels.planner.start.value = (2.5, 2.0)
     assert session.wait_idle(30) and session.planner.plan.found
 
     session.planner_request("fly")
     time.sleep(0.3)
-    session.panels.cancel.value = True  # the Cancel button
+    session.panels.planner.cancel.value = True  # the Cancel button
     assert session.wait_idle(30)
     assert session.worker.running_kind is None and not session.panels.progress.visible
 
@@ -360,12 +364,12 @@ def test_playback_moves_the_vehicle(session):
     assert session.playback.time == pytest.approx(1.0)
     session.tick(1e3)  # past the end: stops there, Play replays from the start
     assert session.playback.time == pytest.approx(session.duration())
-    assert not session.playback.playing and session.panels.play.label == "Play"
-    session.panels.play.value = True
+    assert not session.playback.playing and session.panels.playback.play.label == "Play"
+    session.panels.playback.play.value = True
     assert session.playback.playing and session.playback.time == 0.0
-    session.panels.play.value = True  # click: pause
-    assert not session.playback.playing and session.panels.play.label == "Play"
-    session.panels.play.value = True  # click: play
+    session.panels.playback.play.value = True  # click: pause
+    assert not session.playback.playing and session.panels.playback.play.label == "Play"
+    session.panels.playback.play.value = True  # click: play
     assert session.playback.playing
     session.seek(1e6)  # scrubbing clamps to the run and pauses
     assert session.playback.time == pytest.approx(session.duration())
@@ -443,9 +447,9 @@ def test_reconnect_resumes_settings_and_result(server):
         app._connect(c1)
         s1 = app.session_of(9001)
         assert s1.wait_idle(30)
-        s1.panels.q["z"].value = 0.7
+        s1.panels.weights.q["z"].value = 0.7
         assert s1.wait_idle(30)
-        s1.panels.export_json.value = True  # the Export button: a download to the browser
+        s1.panels.files.export_json.value = True  # the Export button: a download to the browser
         assert c1.downloads and json.loads(c1.downloads[-1][1])["scenario"]["weights"]
         kept = s1.result
         app._disconnect(c1)  # the connection drops
@@ -456,7 +460,7 @@ def test_reconnect_resumes_settings_and_result(server):
         s2 = app.session_of(9002)
         assert s2.wait_idle(30)
         assert s2.result is kept and s2.settings.to_dict() == s1.settings.to_dict()
-        assert s2.panels.q["z"].value == pytest.approx(0.7)
+        assert s2.panels.weights.q["z"].value == pytest.approx(0.7)
         assert "resumed" in s2.message or s2.result is kept
 
         other = _FakeClient(server, 9003, {})  # another browser: its own fresh session
@@ -493,7 +497,7 @@ def test_serve_binds_localhost_and_reports_busy_port(capsys):
 def test_unknown_dropdown_value_is_refused_by_name(session, control, field):
     # A browser can send any string for a dropdown; viser does not check it.
     before = session.settings.to_dict()
-    handle = getattr(session.panels, control)
+    handle = getattr(session.panels.vehicle, control)
     handle._impl.value = "hexacopter"  # what an incoming update writes, options unchecked
     for cb in handle._impl.update_cb:
         cb(type("Event", (), {"client": None, "target": handle, "client_id": None})())

@@ -10,7 +10,8 @@ import pytest
 import models
 from workbench import Scenario, run
 from workbench.engine import closed_loop as engine
-from workbench.apps.gui.settings import CONTROLLER_LABELS, Settings
+from workbench.apps.gui.settings import Settings
+from workbench.apps.gui.settings.vehicle import CONTROLLER_LABELS
 
 SOFT_TOLERANCE = 1e-3
 """m, rad: how far a state bound may be crossed by solver accuracy (engine.EXCEEDED)."""

@@ -24,7 +24,9 @@ from workbench.engine import planning  # noqa: E402
 from workbench.apps.gui import scene as gs  # noqa: E402
 from workbench.apps.gui.panels import TITLES  # noqa: E402
 from workbench.apps.gui.session import Session  # noqa: E402
-from workbench.apps.gui.settings import Settings, check_planner, default_scenario  # noqa: E402
+from workbench.apps.gui.settings import Settings  # noqa: E402
+from workbench.apps.gui.settings.planner import check_planner  # noqa: E402
+from workbench.apps.gui.settings.vehicle import default_scenario  # noqa: E402
 
 MAP = "wall_window"  # 16 × 8 × 5 m, a wall with one window; flown in about 0.5 s
 
@@ -77,7 +79,7 @@ def _session(server, settings: Settings | None = None) -> tuple[Session, Recordi
 def on_map(server):
     """A session that picked the 3-D map in the map dropdown (its graph delivered)."""
     s, scene = _session(server)
-    s.panels.map.value = MAP
+    s.panels.planner.map.value = MAP
     assert s.wait_idle(30)
     yield s, scene
     s.close()
@@ -123,18 +125,18 @@ def test_picking_a_3d_map_draws_obstacles_one_batched_node_mesh_and_the_path(on_
 
     # the controls follow the map: [x, y, z] points, the quadrotors, θ(0) for Monte Carlo
     p = s.panels
-    assert p.start_3d.visible and not p.start.visible
-    assert p.start_3d.value == pytest.approx(omap.start)
-    assert p.planner_vehicle.options == (TITLES["quadrotor_appendage"], TITLES["quadrotor"])
-    assert p.planner_vehicle.value == TITLES["quadrotor_appendage"]
-    assert p.mc_angles.label.startswith("initial θ ")
-    assert "3-D map" in p.map_note.content and "(Q2)" in p.map_note.content
-    assert "**graph** (3-D)" in p.planner_md.content
+    assert p.planner.start_3d.visible and not p.planner.start.visible
+    assert p.planner.start_3d.value == pytest.approx(omap.start)
+    assert p.planner.vehicle.options == (TITLES["quadrotor_appendage"], TITLES["quadrotor"])
+    assert p.planner.vehicle.value == TITLES["quadrotor_appendage"]
+    assert p.planner.mc_angles.label.startswith("initial θ ")
+    assert "3-D map" in p.planner.map_note.content and "(Q2)" in p.planner.map_note.content
+    assert "**graph** (3-D)" in p.planner.md.content
 
 
 def test_a_3d_flight_plays_back_with_the_appendage_quadrotor_in_the_map_frame(on_map):
     s, scene = on_map
-    s.panels.fly.value = True  # the "Run plan" button
+    s.panels.planner.fly.value = True  # the "Run plan" button
     assert s.wait_idle(60)
     f = s.planner.flight
     assert f is not None and f["status"] == "reached" and f["model"] == "quadrotor_appendage", \
@@ -172,18 +174,18 @@ def test_3d_start_and_goal_are_edited_checked_and_replanned(on_map):
     omap = ps.omap
     # inside the wall (obstacles[0]): refused, naming the field; settings and plan kept
     before, plan = json.dumps(s.settings.planner), ps.plan
-    p.start_3d.value = (8.0, 4.0, 0.5)
+    p.planner.start_3d.value = (8.0, 4.0, 0.5)
     assert s.wait_idle(30)
     assert s.message.startswith("planner.start: ") and "obstacles[0]" in s.message
     assert json.dumps(s.settings.planner) == before and s.planner.plan is plan
-    assert p.start_3d.value == pytest.approx(omap.start)  # the control is put back
-    p.goal_3d.value = (14.0, 6.5, 9.0)  # above the ceiling
+    assert p.planner.start_3d.value == pytest.approx(omap.start)  # the control is put back
+    p.planner.goal_3d.value = (14.0, 6.5, 9.0)  # above the ceiling
     assert s.wait_idle(30)
     assert s.message.startswith("planner.goal: ") and "z in (0, 5)" in s.message
     assert json.dumps(s.settings.planner) == before
 
     # a free start: kept, and the graph is re-grown from it and re-planned
-    p.start_3d.value = (2.0, 2.0, 2.0)
+    p.planner.start_3d.value = (2.0, 2.0, 2.0)
     assert s.wait_idle(30)
     assert s.settings.planner["start"] == [2.0, 2.0, 2.0]
     assert s.planner.plan is not plan and s.planner.plan.found, s.message
@@ -191,7 +193,7 @@ def test_3d_start_and_goal_are_edited_checked_and_replanned(on_map):
     assert s.planner.plan.polyline[0] == pytest.approx([2.0, 2.0, 2.0])
     root = s.view.planner_root
     assert scene.nodes[f"{root}/start"][2]["position"] == pytest.approx((2.0, 2.0, 2.0))
-    p.goal_3d.value = (14.0, 7.0, 2.0)
+    p.planner.goal_3d.value = (14.0, 7.0, 2.0)
     assert s.wait_idle(30)
     assert s.planner.plan.polyline[-1] == pytest.approx([14.0, 7.0, 2.0])
     assert s.settings.planner["goal"] == [14.0, 7.0, 2.0]
@@ -202,14 +204,14 @@ def test_the_vehicle_follows_the_map_dimension(on_map):
     p = s.panels
     before = json.dumps(s.settings.planner)
     # a planar vehicle forced onto the 3-D map (a client can send any string): refused
-    p.planner_vehicle.value = TITLES["birotor_appendage"]
+    p.planner.vehicle.value = TITLES["birotor_appendage"]
     assert s.wait_idle(30)
     assert s.message.startswith("planner.model: 'birotor_appendage' flies planar maps")
     assert "quadrotor_appendage or quadrotor" in s.message
     assert json.dumps(s.settings.planner) == before
-    assert p.planner_vehicle.value == TITLES["quadrotor_appendage"]
+    assert p.planner.vehicle.value == TITLES["quadrotor_appendage"]
 
-    p.planner_vehicle.value = TITLES["quadrotor"]  # Q1 is selectable on 3-D maps
+    p.planner.vehicle.value = TITLES["quadrotor"]  # Q1 is selectable on 3-D maps
     assert s.wait_idle(30)
     assert s.settings.planner["model"] == "quadrotor"
     s.planner_request("fly")
@@ -218,16 +220,16 @@ def test_the_vehicle_follows_the_map_dimension(on_map):
     assert s.view._flight[1].model_name == "quadrotor" and s.view._flight[0].joint is None
 
     # a planar map: Q1 does not fly it; the choice falls back to P2, saying so
-    p.map.value = "thesis"
+    p.planner.map.value = "thesis"
     assert s.wait_idle(30)
     said = " | ".join(text for _, text in s.messages)
     assert "planner.model: quadrotor does not fly planar maps" in said
     assert s.settings.planner["model"] is None and s.planner.omap.dim == 2
     assert s.planner.flight is None  # the other map's flight is not shown on this one
-    assert p.planner_vehicle.options == (TITLES["birotor_appendage"],)
-    assert p.planner_vehicle.disabled and p.start.visible and not p.start_3d.visible
-    assert p.mc_angles.label.startswith("initial θ1 ")
-    p.planner_vehicle.value = TITLES["quadrotor_appendage"]
+    assert p.planner.vehicle.options == (TITLES["birotor_appendage"],)
+    assert p.planner.vehicle.disabled and p.planner.start.visible and not p.planner.start_3d.visible
+    assert p.planner.mc_angles.label.startswith("initial θ1 ")
+    p.planner.vehicle.value = TITLES["quadrotor_appendage"]
     assert s.wait_idle(30)
     assert s.message.startswith("planner.model: 'quadrotor_appendage' flies 3-D maps")
     assert s.settings.planner["model"] is None
@@ -236,13 +238,13 @@ def test_the_vehicle_follows_the_map_dimension(on_map):
 def test_monte_carlo_on_a_3d_map_draws_traces_newest_wins_and_cancels(on_map):
     s, scene = on_map
     p = s.panels
-    p.mc_angles.value = "0"
-    p.mc_runs.value = 50
+    p.planner.mc_angles.value = "0"
+    p.planner.mc_runs.value = 50
     assert s.wait_idle(30)
     s.planner_request("montecarlo")
     _wait_running(s, "montecarlo")
-    p.mc_runs.value = 2  # a newer request cancels the running batch and runs instead
-    p.montecarlo.value = True
+    p.planner.mc_runs.value = 2  # a newer request cancels the running batch and runs instead
+    p.planner.montecarlo.value = True
     assert s.wait_idle(120)
     mc = s.planner.montecarlo
     assert mc is not None and mc["runs_per_angle"] == 2 and len(mc["runs"]) == 2, s.message
@@ -254,14 +256,14 @@ def test_monte_carlo_on_a_3d_map_draws_traces_newest_wins_and_cancels(on_map):
     assert len(segs) == sum(len(r["x"]) - 1 for r in mc["runs"])
     np.testing.assert_allclose(segs[0, 0], [mc["runs"][0][a][0] for a in "xyz"])
     assert segs[:, :, 2].min() > 0  # z up: above the floor
-    assert "| θ(0) deg |" in p.planner_md.content and "| 0 | 2 |" in p.planner_md.content
+    assert "| θ(0) deg |" in p.planner.md.content and "| 0 | 2 |" in p.planner.md.content
 
     # Cancel: the running batch stops, the last one (and its traces) stays
-    p.mc_runs.value = 50
+    p.planner.mc_runs.value = 50
     assert s.wait_idle(30)
-    p.montecarlo.value = True
+    p.planner.montecarlo.value = True
     _wait_running(s, "montecarlo")
-    p.cancel.value = True
+    p.planner.cancel.value = True
     assert s.wait_idle(60)
     assert s.message == "Monte Carlo cancelled"
     assert s.planner.montecarlo is mc and f"{root}/montecarlo" in scene.nodes
@@ -269,9 +271,9 @@ def test_monte_carlo_on_a_3d_map_draws_traces_newest_wins_and_cancels(on_map):
 
 def test_export_and_import_round_trip_3d_start_goal_and_vehicle(server, on_map):
     s, _ = on_map
-    s.panels.planner_vehicle.value = TITLES["quadrotor"]
-    s.panels.start_3d.value = (2.0, 2.0, 2.0)
-    s.panels.goal_3d.value = (14.0, 7.0, 2.0)
+    s.panels.planner.vehicle.value = TITLES["quadrotor"]
+    s.panels.planner.start_3d.value = (2.0, 2.0, 2.0)
+    s.panels.planner.goal_3d.value = (14.0, 7.0, 2.0)
     assert s.wait_idle(30)
     text = s.export_json()
     exported = json.loads(text)
@@ -283,10 +285,10 @@ def test_export_and_import_round_trip_3d_start_goal_and_vehicle(server, on_map):
         assert other.import_text(text, filename="session.json"), other.message
         assert other.wait_idle(30)
         assert other.settings.to_dict() == s.settings.to_dict()
-        assert other.panels.start_3d.visible
-        assert other.panels.start_3d.value == pytest.approx((2.0, 2.0, 2.0))
-        assert other.panels.goal_3d.value == pytest.approx((14.0, 7.0, 2.0))
-        assert other.panels.planner_vehicle.value == TITLES["quadrotor"]
+        assert other.panels.planner.start_3d.visible
+        assert other.panels.planner.start_3d.value == pytest.approx((2.0, 2.0, 2.0))
+        assert other.panels.planner.goal_3d.value == pytest.approx((14.0, 7.0, 2.0))
+        assert other.panels.planner.vehicle.value == TITLES["quadrotor"]
         assert other.planner.omap.name == MAP  # the imported map's graph, not the last one's
         assert other.planner.plan.polyline[0] == pytest.approx([2.0, 2.0, 2.0])
 
@@ -355,7 +357,7 @@ def test_planner_jobs_run_in_the_engine_pool_when_the_server_has_one(server):
         s, _ = _session(server)
         s.engine_pool = pool  # (the app hands its pool to every session it makes)
         try:
-            s.panels.map.value = MAP
+            s.panels.planner.map.value = MAP
             assert s.wait_idle(30)
             remote = pool.remote_runs
             s.planner_request("fly")
@@ -367,8 +369,8 @@ def test_planner_jobs_run_in_the_engine_pool_when_the_server_has_one(server):
                                           here["positions"]["z"])
             assert s.view.duration("planner") == pytest.approx(here["trajectory"]["t"][-1])
 
-            s.panels.mc_angles.value = "0"
-            s.panels.mc_runs.value = 50
+            s.panels.planner.mc_angles.value = "0"
+            s.panels.planner.mc_runs.value = 50
             assert s.wait_idle(30)
             s.planner_request("montecarlo")  # cancel crosses the process boundary
             _wait_running(s, "montecarlo")

@@ -19,8 +19,9 @@ from workbench import Scenario  # noqa: E402
 from workbench.batch import jobs as batch  # noqa: E402
 from workbench.apps import cli  # noqa: E402
 from workbench.engine import closed_loop as engine  # noqa: E402
-from workbench.apps.gui import settings as gs  # noqa: E402
-from workbench.apps.gui.settings import Settings, StudyRecord  # noqa: E402
+from workbench.apps.gui.settings import Settings  # noqa: E402
+from workbench.apps.gui.settings.study import check_study, design_study  # noqa: E402
+from workbench.apps.gui.settings.study_record import StudyRecord  # noqa: E402
 
 from conftest import make_session  # noqa: E402
 
@@ -36,15 +37,15 @@ def session(server):
 
 def _choose_2x2(s, masses: str = "0.25, 1", tilts: str = "5, 30") -> None:
     p = s.panels
-    p.study_x.value, p.study_y.value = MASS, TILT
-    p.study_values[MASS].value = masses
-    p.study_values[TILT].value = tilts
+    p.study.x_axis.value, p.study.y_axis.value = MASS, TILT
+    p.study.values[MASS].value = masses
+    p.study.values[TILT].value = tilts
     assert s.wait_idle(30)
     assert s.settings.study["axes"] == [MASS, TILT], s.message
 
 
 def _run(s) -> StudyRecord:
-    s.panels.study_run.value = True  # the Run button
+    s.panels.study.run.value = True  # the Run button
     assert s.wait_idle(60)
     assert s.study is not None, s.message
     return s.study
@@ -76,12 +77,12 @@ def test_a_2x2_study_draws_the_benefit_of_engine_runs_off_the_callback_thread(se
     assert record.complete and len(record.rows) == 4 and record.runs == 6  # 2 partners
     assert threads and threading.current_thread().name not in threads
     assert all(name.startswith("study-cell") for name in threads), threads
-    data = session.panels.study_plot.data
+    data = session.panels.study.plot.data
     assert data["x"] == [0.25, 1.0] and data["y"] == [5.0, 30.0]
     assert all(v is not None for line in data["z"] for v in line)
-    trace = session.panels.study_plot.figure.data[0]
+    trace = session.panels.study.plot.figure.data[0]
     assert trace["type"] == "heatmap" and len(trace["z"]) == 2 and len(trace["z"][0]) == 2
-    assert session.panels.study_plot.handle.visible
+    assert session.panels.study.plot.handle.visible
 
     # one cell against the engine: our run and the partner's, as `workbench run` flies them
     i, j = 1, 0  # initial tilt 30°, appendage mass 0.25 kg
@@ -92,14 +93,14 @@ def test_a_2x2_study_draws_the_benefit_of_engine_runs_off_the_callback_thread(se
     b = engine.run(Scenario.from_dict(partner)).metrics["x"]["settling_time"]
     assert data["z"][i][j] == pytest.approx(a / b, rel=1e-12)
     assert trace["text"][i][j] == f"{a / b:.2f}"
-    assert "4 of 4 cells (complete)" in session.panels.study_md.content
+    assert "4 of 4 cells (complete)" in session.panels.study.md.content
     assert session.message.startswith("design study: 4 cells, 6 runs")
 
     # another metric redraws from the rows kept: no run
     runs = len(threads)
-    session.panels.study_metric.value = "summary.thrust_effort"
+    session.panels.study.metric.value = "summary.thrust_effort"
     assert session.wait_idle(30) and len(threads) == runs
-    redrawn = session.panels.study_plot.data
+    redrawn = session.panels.study.plot.data
     assert redrawn["column"] == "benefit.summary.thrust_effort"
     assert redrawn["z"][i][j] == pytest.approx(
         engine.run(Scenario.from_dict(ours)).summary["thrust_effort"]
@@ -126,7 +127,7 @@ def _hold_at_tilt_30(s, monkeypatch, **choose) -> tuple[list[bool], threading.Ev
     entered = threading.Event()
     monkeypatch.setattr(batch, "run_scenario", _blocking_at(30.0, seen, entered))
     _choose_2x2(s, **choose)
-    s.panels.study_run.value = True
+    s.panels.study.run.value = True
     assert entered.wait(30)
     _wait(lambda: s._study_partial is not None and len(s._study_partial.rows) == 1,
           "the first cell's row")
@@ -136,31 +137,31 @@ def _hold_at_tilt_30(s, monkeypatch, **choose) -> tuple[list[bool], threading.Ev
 def test_cancel_keeps_the_finished_cells_and_a_newer_study_wins(session, monkeypatch):
     # Cancel: the run in flight is told, the finished cell is kept and drawn
     seen, entered = _hold_at_tilt_30(session, monkeypatch)
-    session.panels.study_cancel.value = True
+    session.panels.study.cancel.value = True
     assert session.wait_idle(30)
     _wait(lambda: seen, "the run in flight to end")
     assert seen == [True], "the cancel did not reach the run in flight"
     kept = session.study
     assert kept is not None and not kept.complete and len(kept.rows) == 1
     assert session.message == "design study cancelled: 1 of 4 cells kept"
-    z = session.panels.study_plot.data["z"]
+    z = session.panels.study.plot.data["z"]
     assert z[0][0] is not None and [z[0][1], z[1][0], z[1][1]] == [None, None, None]
-    assert "cancelled" in session.panels.study_md.content
-    assert not session.panels.study_progress.visible
+    assert "cancelled" in session.panels.study.md.content
+    assert not session.panels.study.progress.visible
 
     # Newest wins: a second Run while the first waits cancels it; only the second is kept
     entered.clear()
-    session.panels.study_run.value = True
+    session.panels.study.run.value = True
     assert entered.wait(30)
-    session.panels.study_values[TILT].value = "5, 10"
-    session.panels.study_run.value = True
+    session.panels.study.values[TILT].value = "5, 10"
+    session.panels.study.run.value = True
     assert session.wait_idle(60)
     _wait(lambda: len(seen) == 2, "the first study's run in flight to end")
     assert seen == [True, True]
     record = session.study
     assert record is not kept and record.complete and len(record.rows) == 4
     assert record.values[TILT] == [5.0, 10.0]
-    assert session.panels.study_plot.data["y"] == [5.0, 10.0]
+    assert session.panels.study.plot.data["y"] == [5.0, 10.0]
     assert session.message.startswith("design study: 4 cells")
 
 
@@ -172,7 +173,7 @@ def test_the_cells_a_cancel_keeps_are_saved_for_a_reload(server, monkeypatch):
         assert s.wait_idle(30)
         _hold_at_tilt_30(s, monkeypatch)
         saved.clear()
-        s.panels.study_cancel.value = True
+        s.panels.study.cancel.value = True
         assert s.wait_idle(30)
         _wait(lambda: saved, "the session store to be told")
         assert saved == [1] and s.study is not None and not s.study.complete
@@ -182,41 +183,41 @@ def test_the_cells_a_cancel_keeps_are_saved_for_a_reload(server, monkeypatch):
 
 def test_a_kept_study_stays_readable_after_a_switch_of_vehicle(session):
     _choose_2x2(session)
-    session.panels.study_metric.value = "theta1.settling_time"
+    session.panels.study.metric.value = "theta1.settling_time"
     record = _run(session)
-    drawn = session.panels.study_plot.data["z"]
+    drawn = session.panels.study.plot.data["z"]
     assert any(v is not None for line in drawn for v in line)
-    session.panels.model.value = models.SPECS["quadrotor_appendage"].title
+    session.panels.vehicle.model.value = models.SPECS["quadrotor_appendage"].title
     assert session.wait_idle(60)
     assert session.settings.study["metric"] == "theta.settling_time"  # Q2's body pitch
     session.redraw_study()
     assert session.study is record
-    assert session.panels.study_plot.data["z"] == drawn  # still θ1's ratios, not "—"
+    assert session.panels.study.plot.data["z"] == drawn  # still θ1's ratios, not "—"
 
 
 def test_loading_a_cell_flies_it_beside_its_partner(session):
     _choose_2x2(session)
     record = _run(session)
     p = session.panels
-    assert [h.options for h in p.study_pick] == [("0.25", "1"), ("5", "30")]
-    p.study_pick[0].value, p.study_pick[1].value = "1", "5"  # off the diagonal: x → column
-    shapes = p.study_plot.figure.to_dict()["layout"]["shapes"]
+    assert [h.options for h in p.study.pick] == [("0.25", "1"), ("5", "30")]
+    p.study.pick[0].value, p.study.pick[1].value = "1", "5"  # off the diagonal: x → column
+    shapes = p.study.plot.figure.to_dict()["layout"]["shapes"]
     assert [(s["x0"], s["y0"]) for s in shapes] == [(0.5, -0.5)]
-    assert "appendage mass = 1 kg, initial tilt = 5 deg" in p.cell_md.content
-    p.study_pick[1].value = "30"
-    assert "appendage mass = 1 kg, initial tilt = 30 deg" in p.cell_md.content
-    shapes = p.study_plot.figure.to_dict()["layout"]["shapes"]
+    assert "appendage mass = 1 kg, initial tilt = 5 deg" in p.study.cell_md.content
+    p.study.pick[1].value = "30"
+    assert "appendage mass = 1 kg, initial tilt = 30 deg" in p.study.cell_md.content
+    shapes = p.study.plot.figure.to_dict()["layout"]["shapes"]
     assert [(s["x0"], s["y0"]) for s in shapes] == [(0.5, 0.5)]  # the picked cell outlined
 
     session.set_view("planner")
-    p.load_cell.value = True  # "Load this case"
+    p.study.load_cell.value = True  # "Load this case"
     assert session.wait_idle(30)
     point = (1.0, 30.0)
     ours, partner = record.study.scenario(point), record.study.partner_scenario(point)
     loaded = session.settings.scenario
     assert _strip_name(Scenario.from_dict(dict(loaded)).to_dict()) == _strip_name(ours)
     assert loaded["params"] == {"m": 1.0} and loaded["initial"]["theta1"] == 30.0
-    assert session.settings.compare and p.compare.value is True
+    assert session.settings.compare and p.vehicle.compare.value is True
     assert session.result.scenario.to_dict() == Scenario.from_dict(dict(loaded)).to_dict()
     assert _strip_name(session.partner.scenario.to_dict()) == _strip_name(partner)
     assert session.partner.model.name == "birotor" and "m" not in session.partner.scenario.params
@@ -226,7 +227,7 @@ def test_loading_a_cell_flies_it_beside_its_partner(session):
     # the 3-D view shows both, the comparison vehicle beside ours
     assert [is_partner for _, _, is_partner in session.tracks()] == [False, True]
     assert session.view_mode == "vehicle"
-    assert p.initial["theta1"].value == 30.0 and "params.m = 1.0" in p.extras.content
+    assert p.vehicle.initial["theta1"].value == 30.0 and "params.m = 1.0" in p.files.extras.content
 
     assert not session.load_study_cell({MASS: 0.5, TILT: 30.0})  # not a value of the study
     assert session.message.startswith("cell.appendage mass: 0.5 is not a value")
@@ -244,29 +245,29 @@ def test_loading_a_cell_flies_it_beside_its_partner(session):
 def test_bad_study_values_are_refused_naming_the_field_and_settings_kept(session, axis, text,
                                                                           said):
     p = session.panels
-    p.study_x.value = axis if axis != TILT else MASS
-    p.study_y.value = TILT
+    p.study.x_axis.value = axis if axis != TILT else MASS
+    p.study.y_axis.value = TILT
     assert session.wait_idle(30)
     before = json.dumps(session.settings.to_dict(), sort_keys=True)
-    shown = p.study_values[axis].value
-    p.study_values[axis].value = text
+    shown = p.study.values[axis].value
+    p.study.values[axis].value = text
     assert session.wait_idle(30)
     assert session.message.startswith(f"study.{axis}: "), session.message
     assert said in session.message, session.message
     assert json.dumps(session.settings.to_dict(), sort_keys=True) == before
-    assert p.study_values[axis].value == shown  # the box shows the values kept
+    assert p.study.values[axis].value == shown  # the box shows the values kept
 
 
 def test_axes_stay_distinct_and_names_are_checked(session):
     p = session.panels
-    p.study_x.value, p.study_y.value = MASS, TILT
-    p.study_x.value = TILT  # the y axis's: they swap
+    p.study.x_axis.value, p.study.y_axis.value = MASS, TILT
+    p.study.x_axis.value = TILT  # the y axis's: they swap
     assert session.wait_idle(30)
     assert session.settings.study["axes"] == [TILT, MASS]
-    assert (p.study_x.value, p.study_y.value) == (TILT, MASS)
-    assert p.study_values[MASS].visible and not p.study_values["torque limit"].visible
-    for handle, value, field in ((p.study_y, "appendage mas", "study.axes"),
-                                 (p.study_metric, "x.settling", "study.metric")):
+    assert (p.study.x_axis.value, p.study.y_axis.value) == (TILT, MASS)
+    assert p.study.values[MASS].visible and not p.study.values["torque limit"].visible
+    for handle, value, field in ((p.study.y_axis, "appendage mas", "study.axes"),
+                                 (p.study.metric, "x.settling", "study.metric")):
         before = session.settings.to_dict()
         handle.value = value  # a client can send any string
         assert session.wait_idle(30)
@@ -276,9 +277,9 @@ def test_axes_stay_distinct_and_names_are_checked(session):
     # a vehicle without an appendage has no study to run: said, the last study kept
     _choose_2x2(session)
     record = _run(session)
-    p.model.value = models.SPECS["birotor"].title
+    p.vehicle.model.value = models.SPECS["birotor"].title
     assert session.wait_idle(30)
-    assert p.study_run.disabled and "pick" in p.study_note.content
+    assert p.study.run.disabled and "pick" in p.study.note.content
     session.study_request()
     assert session.wait_idle(30)
     assert session.message.startswith("study: a design study varies the appendage")
@@ -288,7 +289,7 @@ def test_axes_stay_distinct_and_names_are_checked(session):
 def test_study_settings_and_result_round_trip_through_export_and_import(server, session,
                                                                          tmp_path, capsys):
     _choose_2x2(session, masses="0.25, 0.5")
-    session.panels.study_metric.value = "z.settling_time"
+    session.panels.study.metric.value = "z.settling_time"
     record = _run(session)
     path = tmp_path / "study.json"
     path.write_text(session.export_json())
@@ -305,11 +306,11 @@ def test_study_settings_and_result_round_trip_through_export_and_import(server, 
         assert other.wait_idle(30)
         assert other.settings.study == session.settings.study
         assert other.study.rows == record.rows and other.study.complete
-        assert other.panels.study_values[MASS].value == "0.25, 0.5"
-        assert other.panels.study_metric.value == "z.settling_time"
-        assert other.panels.study_plot.data["z"] == session.panels.study_plot.data["z"]
-        other.panels.study_pick[0].value = "0.5"
-        other.panels.load_cell.value = True  # an imported study's cells load as well
+        assert other.panels.study.values[MASS].value == "0.25, 0.5"
+        assert other.panels.study.metric.value == "z.settling_time"
+        assert other.panels.study.plot.data["z"] == session.panels.study.plot.data["z"]
+        other.panels.study.pick[0].value = "0.5"
+        other.panels.study.load_cell.value = True  # an imported study's cells load as well
         assert other.wait_idle(30)
         assert other.settings.scenario["params"] == {"m": 0.5} and other.settings.compare
 
@@ -353,12 +354,12 @@ def test_a_running_study_neither_loads_its_cells_nor_outlives_an_import(server, 
     assert seen == [True], "the import did not cancel the running study"
     assert session.study.rows == imported.rows and session.study.complete
     assert session.study.values[MASS] == [0.25, 0.5]
-    assert session.panels.study_plot.data["x"] == [0.25, 0.5]
+    assert session.panels.study.plot.data["x"] == [0.25, 0.5]
 
 
 def test_study_checks_refuse_what_a_file_may_hold():
     s = Settings()
-    assert gs.check_study(s.to_dict()["study"], s.study) == s.study
+    assert check_study(s.to_dict()["study"], s.study) == s.study
     for data, field in (({"axes": ["initial tilt"]}, "study.axes"),
                         ({"values": {"tilt": [5.0]}}, "study.values.tilt"),
                         ({"values": {MASS: [0.25, True]}}, "study.appendage mass"),
@@ -366,13 +367,13 @@ def test_study_checks_refuse_what_a_file_may_hold():
                         ({"metric": "cost_integral"}, "study.metric"),
                         ("mass", "study")):
         with pytest.raises(ConfigError) as err:
-            gs.check_study(data, s.study)
+            check_study(data, s.study)
         assert err.value.field == field
     # the quadrotor's body pitch is θ: a θ1 metric follows the vehicle
     s.set_study_metric("theta1.overshoot_pct")
     s.set_model("quadrotor_appendage")
     assert s.study["metric"] == "theta.overshoot_pct"
-    grid = gs.design_study(s.scenario, s.study).grid
+    grid = design_study(s.scenario, s.study).grid
     assert list(grid) == ["params.m", "initial.theta"]
 
 

@@ -174,7 +174,7 @@ def test_tab_dropped_mid_run_frees_its_work_and_exported_settings_carry_on(serve
         r = fresh.result
         assert (r.scenario.controller, r.scenario.duration, r.scenario.mpc["Np"]) == \
             ("ampc_ltv", 3.0, 150), fresh.message
-        shown = fresh.panels.run_weights.content  # the tab receives this result too
+        shown = fresh.panels.results.run_weights.content  # the tab receives this result too
         assert shown.startswith(f"*run {fresh.runs_done}*")
         assert other.wait_until(lambda: shown in [e.markdown for e in other.markdowns()],
                                 timeout=10)

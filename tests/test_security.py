@@ -55,7 +55,7 @@ def test_no_code_is_evaluated_from_data():
                                   "thesis.json", "~/.ssh/id_rsa"])
 def test_the_gui_map_choice_is_never_a_path(name):
     from models import ConfigError
-    from workbench.apps.gui.settings import check_map_name
+    from workbench.apps.gui.settings.planner import check_map_name
 
     with pytest.raises(ConfigError, match="planner.map"):
         check_map_name(name)

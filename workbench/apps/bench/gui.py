@@ -43,7 +43,8 @@ GOAL_AMPC_MS = 1500.0
 
 def _sessions(server, n: int, model: str, **scenario) -> list:
     from ..gui.session import Session
-    from ..gui.settings import Settings, default_scenario
+    from ..gui.settings import Settings
+    from ..gui.settings.vehicle import default_scenario
 
     out = []
     for i in range(n):
@@ -60,7 +61,7 @@ def _sessions(server, n: int, model: str, **scenario) -> list:
 
 def _toggle(session, k: int) -> None:
     """One control change: the z weight between 1 and 2 (stable for every vehicle)."""
-    session.panels.q["z"].value = 0.3 if k % 2 == 0 else 0.0
+    session.panels.weights.q["z"].value = 0.3 if k % 2 == 0 else 0.0
 
 
 def _latencies(session, changes: int) -> list[float]:

@@ -29,7 +29,7 @@ class Saved:
     result: Any = None
     partner: Any = None
     study: Any = None
-    """The last design study (:class:`~.settings.StudyRecord`)."""
+    """The last design study (:class:`~.settings.study_record.StudyRecord`)."""
     saved_at: float = field(default_factory=time.time)
 
 

@@ -23,7 +23,7 @@ from typing import Any, Callable, Mapping
 
 from ...engine import planning
 from ...batch import study
-from .settings import planner_map, planner_model
+from .settings.planner import planner_map, planner_model
 
 Progress = Callable[[float], None]
 Call = Callable[..., Any]
@@ -39,7 +39,7 @@ def graph_key(p: Mapping[str, Any], omap: Any) -> tuple:
 
 def fly(p: Mapping[str, Any], *, cancel: Any = None,
         progress: Progress | None = None) -> tuple[tuple, dict[str, Any]]:
-    """Plan and fly the chosen map with its vehicle (:func:`~.settings.planner_model`).
+    """Plan and fly the chosen map with its vehicle (:func:`~.settings.planner.planner_model`).
 
     Returns
     -------

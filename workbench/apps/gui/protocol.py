@@ -3,10 +3,10 @@
 The session (:mod:`.session`) owns one browser's state — its settings, its results, the
 planner's outputs, the design study, playback — and the worker threads that compute them.
 The panels (:mod:`.panels`) draw snapshots of that state and turn the user's changes into
-commands.
+commands. Both are one module per feature (the session's parts, the panels' features).
 Neither reaches into the other: the panels know the session only as :class:`Commands`,
-the session knows the panels only as :class:`View`, and :mod:`.panels` never imports
-:mod:`.session` (``tests/test_gui.py`` checks both).
+the session knows the panels only as :class:`View`, and no module of :mod:`.panels`
+imports one of :mod:`.session` (``tests/test_gui_structure.py`` checks both).
 
 Threads: the session calls its view with its own lock held (from the owner thread, the
 design study's thread, or the viser callback thread that made a change); commands may come
@@ -18,7 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol, Sequence
 
-from .settings import Settings, StudyRecord
+from .settings import Settings
+from .settings.study_record import StudyRecord
 
 Mutation = Callable[[Settings], "str | None"]
 """A change of settings: applied by the session, returns a warning to show (or None);
@@ -98,7 +99,7 @@ class StudyView:
     record : StudyRecord
         A snapshot (its ``rows`` list is not appended to while drawn).
     metric : str
-        ``<state>.<metric>`` or ``summary.<key>`` (:func:`~.settings.study_metrics`).
+        ``<state>.<metric>`` or ``summary.<key>`` (:func:`~.settings.study.study_metrics`).
     running : bool
         The study is still running: cells without a row are pending, not empty.
     """

@@ -21,7 +21,7 @@ from ...engine.closed_loop import EXCEEDED
 from ...reports.experiments import fmt
 from ...engine.planning import GOAL_REGION
 from ...reports.plots import response_figure
-from .settings import study_unit, value_text
+from .settings.study import study_unit, value_text
 
 PLOT_POINTS = 400
 """Samples per trace sent to the browser: enough for the eye, a fifth of a 10 s run."""
