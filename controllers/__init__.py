@@ -11,9 +11,13 @@ Knows models, never a GUI. :func:`simulate` closes the loop around a :class:`mod
 'ok'
 """
 
+from .estimator import KINDS as ESTIMATOR_KINDS
+from .estimator import Estimator, ExtendedKalman, KalmanFilter, RawMeasurement, make_estimator
 from .lqr import LQR, lqr_gain
 from .mpc import MODES, MPC, PRESET_MPC_CHANGES, THESIS_MPC, Plan, mpc_tuning, thesis_mpc
 from .prediction import rk4_linearize, zoh_affine
+from .reference import Reference
+from .sensor import SENSOR_SAMPLE_TIME, Sensor
 from .simulate import (Cancelled, ContinuousController, Controller, SampledController, SimResult,
                        simulate)
 from .weights import bryson, check_weights, diagonal, scaled, spans
@@ -22,3 +26,5 @@ __all__ = ["Cancelled", "ContinuousController", "Controller", "LQR", "MODES", "M
            "PRESET_MPC_CHANGES", "Plan", "SampledController", "SimResult", "THESIS_MPC", "bryson",
            "check_weights", "diagonal", "lqr_gain", "mpc_tuning", "rk4_linearize", "scaled",
            "simulate", "spans", "thesis_mpc", "zoh_affine"]
+__all__ += ["ESTIMATOR_KINDS", "Estimator", "ExtendedKalman", "KalmanFilter", "RawMeasurement",
+            "Reference", "SENSOR_SAMPLE_TIME", "Sensor", "make_estimator"]

@@ -1,7 +1,8 @@
 """Linear-quadratic regulators: continuous (the thesis' gains, E8), discrete, scaled.
 
 The law is regulation about a set point, u = u_e − K (x − x_ref), with u_e the plant's
-hover trim (thesis-notes §11.1).
+hover trim (thesis-notes §11.1); with a reference that moves (controllers/reference.py) the
+set point is r(t), its rates included.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 
 from models import ConfigError, zoh
 
+from .reference import Reference
 from .weights import check_weights
 
 
@@ -58,37 +60,59 @@ def lqr_gain(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray,
 
 
 class LQR:
-    """State feedback u = u_e − K (x − x_ref), saturated by the plant.
+    """State feedback u = u_e − K (x − r(t)), saturated by the plant.
 
     Parameters
     ----------
     K : (k, n) array
-    x_ref : (n,) array
-        Set point (SI); a step is a set point away from the initial state.
+    x_ref : (n,) array or Reference
+        Set point (SI; a step is a set point away from the initial state), or a reference
+        that moves (:class:`controllers.reference.Reference`), tracked as r(t).
     u_e : (k,) array
         Feed-forward trim, the plant's hover input.
     sample_time : float or None
         None: the law acts continuously (the thesis' Simulink loops). A number: the
         input is computed every ``sample_time`` seconds and held (ZOH).
+
+    Attributes
+    ----------
+    x_ref : (n,) array
+        The set point, or r(0) of a moving reference.
+    reference : Reference or None
+        The moving reference (None for a set point).
     """
 
-    def __init__(self, K: np.ndarray, x_ref: np.ndarray, u_e: np.ndarray,
+    def __init__(self, K: np.ndarray, x_ref: np.ndarray | Reference, u_e: np.ndarray,
                  sample_time: float | None = None) -> None:
         self.K = np.asarray(K, float)
-        self.x_ref = np.asarray(x_ref, float)
+        self.reference = x_ref if isinstance(x_ref, Reference) and x_ref.moving else None
+        self.x_ref = np.asarray(x_ref.value if isinstance(x_ref, Reference) else x_ref, float)
         self.u_e = np.asarray(u_e, float)
         self.sample_time = sample_time
 
-    def law(self, x: np.ndarray) -> np.ndarray:
-        """The continuous law, x (n,) → u (k,)."""
-        return self.u_e - self.K @ (x - self.x_ref)
+    def _target(self, t: float | None) -> np.ndarray:
+        if self.reference is None:
+            return self.x_ref
+        if t is None:
+            raise ValueError("the reference moves: the law needs the time t")
+        return self.reference.at(t)
 
-    def law_batch(self, X: np.ndarray) -> np.ndarray:
-        """The law on a stack of states (m, n) → inputs (m, k)."""
-        return self.u_e - (X - self.x_ref) @ self.K.T
+    def law(self, x: np.ndarray, t: float | None = None) -> np.ndarray:
+        """The continuous law, x (n,) at time t (s; only a moving reference needs it) → u (k,)."""
+        return self.u_e - self.K @ (x - self._target(t))
+
+    def law_batch(self, X: np.ndarray, t: np.ndarray | None = None) -> np.ndarray:
+        """The law on a stack of states (m, n) at times t (m,) → inputs (m, k)."""
+        if self.reference is None:
+            R = self.x_ref
+        elif t is None:
+            raise ValueError("the reference moves: the law needs the times t")
+        else:
+            R = self.reference.at_many(t)
+        return self.u_e - (X - R) @ self.K.T
 
     def step(self, t: float, x: np.ndarray) -> np.ndarray:
-        return self.u_e - self.K @ (np.asarray(x) - self.x_ref)
+        return self.u_e - self.K @ (np.asarray(x) - self._target(t))
 
     def stats(self) -> dict:
         return {}

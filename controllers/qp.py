@@ -27,9 +27,10 @@ can be met, and where it cannot, the excess at one stage buys nothing at the oth
 slack shared over the horizon would let every stage use the worst stage's excess).
 
 Cost (OSQP minimizes ½ zᵀPz + qᵀz, so P holds twice the weights), with W_N the terminal
-weight P_N (the DARE solution, thesis (4.37)) or Qy when there is none::
+weight P_N (the DARE solution, thesis (4.37)) or Qy when there is none, and r(i) the target
+of stage i (one set point r for all, or a reference previewed over the horizon)::
 
-    Σ_{i=1..Np−1} ‖x(i) − r‖²_Qy + (x(Np) − r)ᵀ W_N (x(Np) − r)
+    Σ_{i=1..Np−1} ‖x(i) − r(i)‖²_Qy + (x(Np) − r(Np))ᵀ W_N (x(Np) − r(Np))
     + Σ_{i=0..Np−1} ‖u(i) − u_t‖²_Ru + Σ_{j=0..Nc−1} ‖u(j) − u(j−1)‖²_Rdu + ρ Σ_{i,s} ε_s(i)
 
 Equilibration. OSQP's own Ruiz scaling is recomputed from scratch on every matrix update
@@ -209,6 +210,7 @@ class HorizonQP:
         self.u = np.zeros(L.n_con)
         # Targets and the model's fixed parts (SI); the set_* methods keep q, l, u in step.
         self.x_ref = np.zeros(L.n)
+        self.stage_reference = np.zeros((L.Np, L.n))
         self.u_target = np.zeros(L.k)
         self.u_prev = np.zeros(L.k)
         self.dd = np.zeros((L.Np, L.n))
@@ -381,12 +383,29 @@ class HorizonQP:
             self.u[r] = (up + self._du_hi) * self.E[r]
 
     def set_reference(self, x_ref: np.ndarray) -> None:
-        """State set point r (n,), SI."""
+        """State set point r (n,), or one target per stage r(1) … r(Np) (Np, n), SI.
+
+        Row i of a per-stage reference is the target of x(i + 1) (a reference previewed
+        over the horizon); the last row is weighted with W_N like a set point. Afterwards
+        ``x_ref`` (n,) is the set point or the first stage's target and ``stage_reference``
+        (Np, n) holds every stage's.
+        """
         L = self.layout
-        self.x_ref = np.asarray(x_ref, float)
-        g = np.tile(-2.0 * self.Qy * self.x_ref, L.Np)
+        r = np.asarray(x_ref, float)
+        if r.ndim == 1:
+            self.x_ref = r
+            self.stage_reference = np.broadcast_to(r, (L.Np, L.n))
+            g = np.tile(-2.0 * self.Qy * r, L.Np)
+            last = r
+        else:
+            if r.shape != (L.Np, L.n):
+                raise ValueError(f"a per-stage reference has shape ({L.Np}, {L.n}), got "
+                                 f"{r.shape}")
+            self.x_ref, self.stage_reference = r[0].copy(), r.copy()
+            g = (-2.0 * self.Qy * r).ravel()
+            last = r[-1]
         if self.P_N is not None:
-            g[(L.Np - 1) * L.n:] = -2.0 * self.P_N @ self.x_ref
+            g[(L.Np - 1) * L.n:] = -2.0 * self.P_N @ last
         self.q[L.ix:L.iu] = g * self._qscale[L.ix:L.iu]
 
     def set_input_target(self, u_target: np.ndarray) -> None:

@@ -2,8 +2,15 @@
 
 The controller protocols are small so that LQR, MPC and the planner's tracker all fit: a
 :class:`SampledController` has ``sample_time`` (s) and ``step(t, x) -> u``, a
-:class:`ContinuousController` has ``sample_time = None`` and ``law(x) -> u``; both have
-``stats()``.
+:class:`ContinuousController` has ``sample_time = None`` and ``law(x, t) -> u`` (t in s, for a
+reference that moves); both have ``stats()``.
+
+Sensing. Without an estimator a sampled controller reads the true state. With one
+(:mod:`controllers.estimator`, which owns its :class:`~controllers.sensor.Sensor`) every sample
+reads the sensor, the controller gets the estimate — or the noisy reading itself with kind
+``none`` — and the estimator is told the input applied after saturation. A continuous law cannot
+read a sampled sensor (:data:`controllers.sensor.SENSOR_SAMPLE_TIME` says how the engine samples
+it instead).
 """
 
 from __future__ import annotations
@@ -17,7 +24,10 @@ from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
+from models import ConfigError, Model
 from models.plant import Divergence, IntegratorFailure, Plant, divergence_reason
+
+from .estimator import Estimator, RawMeasurement
 
 
 @runtime_checkable
@@ -41,8 +51,8 @@ class ContinuousController(Protocol):
 
     sample_time: None
 
-    def law(self, x: np.ndarray) -> np.ndarray:
-        """The input (k,) for state x (n,), SI."""
+    def law(self, x: np.ndarray, t: float) -> np.ndarray:
+        """The input (k,) for state x (n,), SI, at time t (s)."""
         ...
 
     def stats(self) -> dict[str, Any]:
@@ -79,6 +89,13 @@ class SimResult:
         place are in the reason); the states up to that step are kept.
     stats : dict
         The controller's own record (solver times, fallbacks, …).
+    measurement : (m, n) array or None
+        With an estimator: the sensor's reading the input at each t was computed from (held
+        between samples, like u), SI; NaN in the columns of states not measured.
+    estimate : (m, n) array or None
+        With a kalman or ekf estimator: the estimate x̂(k|k) the input at each t was computed
+        from (held between samples); None without one and with kind ``none`` (the controller
+        then saw ``measurement``).
     """
 
     t: np.ndarray
@@ -87,6 +104,8 @@ class SimResult:
     status: str = "ok"
     reason: str = ""
     stats: dict = field(default_factory=dict)
+    measurement: np.ndarray | None = None
+    estimate: np.ndarray | None = None
 
 
 def _checker(plant: Plant, cancel: threading.Event | None,
@@ -107,7 +126,8 @@ def _checker(plant: Plant, cancel: threading.Event | None,
 
 def simulate(plant: Plant, controller: Controller, x0: np.ndarray, duration: float, *,
              output_dt: float = 0.01, cancel: threading.Event | None = None,
-             progress: Callable[[float], None] | None = None) -> SimResult:
+             progress: Callable[[float], None] | None = None,
+             estimator: Estimator | None = None) -> SimResult:
     """Run ``controller`` on ``plant`` from ``x0`` for ``duration`` seconds.
 
     Parameters
@@ -120,6 +140,9 @@ def simulate(plant: Plant, controller: Controller, x0: np.ndarray, duration: flo
         ``"cancelled"`` and the part computed so far.
     progress : callable, optional
         Called with the fraction done, at most every chunk/sample.
+    estimator : Estimator, optional
+        Between the plant and a sampled controller (module doc); reset at the start, so the
+        same sensor seed gives the same run. Its sample time must be the controller's.
     """
     n_out = int(round(duration / output_dt))
     t = np.linspace(0.0, n_out * output_dt, n_out + 1)
@@ -130,6 +153,8 @@ def simulate(plant: Plant, controller: Controller, x0: np.ndarray, duration: flo
         return SimResult(t[:1], x0[None, :], np.zeros((1, plant.model.n_inputs)), "failed",
                          f"initial state: {reason}")
     status, why = "ok", ""
+    sensing = None if estimator is None else _Sensing(estimator, controller, plant.model,
+                                                           n_out, output_dt)
     if controller.sample_time is None:
         law = controller.law
         try:
@@ -138,12 +163,66 @@ def simulate(plant: Plant, controller: Controller, x0: np.ndarray, duration: flo
             x = exc.states
             status, why = _ended(exc)
         batch = getattr(controller, "law_batch", None)
-        u = batch(x) if batch else np.array([law(row) for row in x])
+        u = batch(x, t[:len(x)]) if batch else np.array([law(row, s) for row, s in zip(x, t)])
         u = plant.saturate_array(u)
     else:
-        x, u, status, why = _run_sampled(plant, controller, x0, t, output_dt, check)
+        x, u, status, why = _run_sampled(plant, controller, x0, t, output_dt, check, sensing)
     stats = controller.stats()
-    return SimResult(t[:len(x)], x, u, status, why, stats)
+    res = SimResult(t[:len(x)], x, u, status, why, stats)
+    if sensing is not None:
+        res.measurement, res.estimate = sensing.record(len(x))
+    return res
+
+
+class _Sensing:
+    """The estimator (and its sensor) inside a sampled loop, and their record: one row per
+    sample, in arrays sized at the start."""
+
+    def __init__(self, estimator: Estimator, controller: Controller, model: Model,
+                 n_out: int, output_dt: float) -> None:
+        if controller.sample_time is None:
+            raise ConfigError("sample_time", "a continuous law cannot read a sampled sensor: "
+                              "give the controller a sample time (an LQR with noise or an "
+                              "estimator is sampled at models.TS by the engine)")
+        Ts = getattr(estimator, "sample_time", None)
+        if Ts is not None and not math.isclose(Ts, controller.sample_time):
+            raise ConfigError("sample_time", f"the estimator was designed for {Ts} s, the "
+                              f"controller samples every {controller.sample_time} s")
+        self.per = _outputs_per_sample(controller.sample_time, output_dt)
+        self.estimator, self.sensor = estimator, estimator.sensor
+        self.raw = isinstance(estimator, RawMeasurement)
+        samples = n_out // self.per + 2  # samples a run of n_out + 1 output rows can take
+        self.y = np.full((samples, model.n_states), np.nan)
+        self.xhat = np.full((samples, model.n_states), np.nan)
+        self.idx = list(self.sensor.measured)
+        self.k = 0
+        estimator.reset()
+
+    def observe(self, t: float, x: np.ndarray) -> np.ndarray:
+        """What the controller sees at this sample, for the true state x (n,)."""
+        y = self.sensor.measure(x)
+        xhat = self.estimator.update(y)
+        if not np.all(np.isfinite(xhat)):
+            raise Divergence(t, "the state estimate is not finite (the estimator diverged)")
+        self.y[self.k, self.idx] = y
+        self.xhat[self.k] = xhat
+        self.k += 1
+        return xhat
+
+    def applied(self, u: list) -> None:
+        """Tell the estimator the input applied over the coming sample (saturated)."""
+        self.estimator.predict(np.asarray(u, float))
+
+    def record(self, m: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """(measurement (m, n), estimate (m, n) or None) at the m output times: the values
+        the input at each time was computed from."""
+        rows = np.minimum(np.arange(m) // self.per, max(self.k - 1, 0))
+        return self.y[rows], None if self.raw else self.xhat[rows]
+
+
+def _outputs_per_sample(Ts: float, output_dt: float) -> int:
+    """Output rows per controller sample (``sample_time / output_dt``, rounded, ≥ 1)."""
+    return max(1, int(round(Ts / output_dt)))
 
 
 def _where(exc: BaseException) -> str:
@@ -160,9 +239,9 @@ def _ended(exc: Exception) -> tuple[str, str]:
     return status, f"t = {exc.t:.2f} s: {exc.reason}"
 
 
-def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):
+def _run_sampled(plant: Plant, controller, x0, t, output_dt, check, sensing=None):
     Ts = controller.sample_time
-    per = max(1, int(round(Ts / output_dt)))
+    per = _outputs_per_sample(Ts, output_dt)
     h = Ts / per
     xs = [x0.tolist()]
     us = []
@@ -171,9 +250,12 @@ def _run_sampled(plant: Plant, controller, x0, t, output_dt, check):
     status, why = "ok", ""
     while len(xs) < len(t):
         try:
-            u = plant.saturate(np.asarray(controller.step(k * Ts, np.array(x)), float).tolist())
+            seen = np.array(x) if sensing is None else sensing.observe(k * Ts, np.array(x))
+            u = plant.saturate(np.asarray(controller.step(k * Ts, seen), float).tolist())
             if not all(math.isfinite(v) for v in u):
                 raise Divergence(k * Ts, "the controller returned a non-finite input")
+            if sensing is not None:
+                sensing.applied(u)
             for _ in range(per):
                 if len(xs) == len(t):
                     break

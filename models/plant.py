@@ -182,12 +182,13 @@ class Plant:
             return u
         return np.minimum(np.maximum(u, self._lo), self._hi)
 
-    def run_continuous(self, x0: Sequence[float], law: Callable[[np.ndarray], np.ndarray],
+    def run_continuous(self, x0: Sequence[float],
+                       law: Callable[[np.ndarray, float], np.ndarray],
                        t_out: np.ndarray, check: Callable[[float, np.ndarray], None],
                        chunk: float = 2.0) -> np.ndarray:
-        """Integrate ẋ = f(x, sat(law(x))) and return the states at ``t_out`` (m, n).
+        """Integrate ẋ = f(x, sat(law(x, t))) and return the states at ``t_out`` (m, n).
 
-        ``law`` maps a state (n,) to an input (k,), both numpy.
+        ``law`` maps a state (n,) and the time (s) to an input (k,), both numpy.
         ``check(t, states)`` is called after every chunk with that chunk's states;
         it raises :class:`Divergence` (or a cancellation) to end the run early, in which
         case the exception carries the partial trajectory as ``states``.
@@ -206,8 +207,8 @@ class Plant:
                 for a, b in zip(seg[:-1], seg[1:]):
                     steps = max(1, math.ceil((b - a) / STOP_STEP - 1e-9))
                     h = (b - a) / steps
-                    for _ in range(steps):
-                        x = self._rk4(x, self.saturate(law(np.array(x)).tolist()), h)
+                    for s in range(steps):
+                        x = self._rk4(x, self.saturate(law(np.array(x), a + s * h).tolist()), h)
                     rows.append(x)
                 ys = np.array(rows)
             else:
@@ -226,7 +227,7 @@ class Plant:
                 raise
         return out
 
-    def _lsoda(self, x: list, law: Callable[[np.ndarray], np.ndarray], seg: np.ndarray
+    def _lsoda(self, x: list, law: Callable[[np.ndarray, float], np.ndarray], seg: np.ndarray
                ) -> np.ndarray:
         """States (len(seg), n) at the times ``seg`` from ``x`` at ``seg[0]``, by LSODA.
 
@@ -237,7 +238,7 @@ class Plant:
         f, sat, names = self._f, self.saturate_array, self.model.state_names
 
         def rhs(y: np.ndarray, t: float) -> list:
-            u = sat(law(y))
+            u = sat(law(y, t))
             xd = f(y.tolist(), u.tolist())
             if not math.isfinite(sum(xd)):  # one sum per call: NaN and ±inf both show
                 if not np.all(np.isfinite(u)):
