@@ -245,30 +245,30 @@ class Plant:
                 x = self._rk4(x, u, h, wrench, t + a + i * h)
         return x
 
-    def _closed_step(self, x: list, law: Callable[[np.ndarray], np.ndarray], t: float,
+    def _closed_step(self, x: list, law: Callable[[np.ndarray, float], np.ndarray], t: float,
                      h: float) -> list:
-        """ẋ = f(x, sat(law(x)), w(t)) over [t, t + h] by RK4 with the law evaluated at every
+        """ẋ = f(x, sat(law(x, t)), w(t)) over [t, t + h] by RK4 with the law evaluated at every
         stage (fourth order, unlike a law held over the step), cut at the events' edges, the
         impulses applied where they fall."""
         sat, d = self.saturate, self.derivative
 
-        def control(y: list) -> list:
-            return sat(law(np.array(y)).tolist())
+        def control(y: list, when: float) -> list:
+            return sat(law(np.array(y), when).tolist())
 
         for a, b, wrench, kick in self.disturbance.segments(t, h):
             if kick is not None:
-                x = self.kick(x, control(x), kick)
+                x = self.kick(x, control(x, t + a), kick)
             span, t0 = b - a, t + a
             w0 = w1 = w2 = None
             if wrench is not None:
                 w0, w1, w2 = wrench(t0), wrench(t0 + 0.5 * span), wrench(t0 + span)
-            k1 = d(x, control(x), w0)
+            k1 = d(x, control(x, t0), w0)
             y = [p + 0.5 * span * q for p, q in zip(x, k1)]
-            k2 = d(y, control(y), w1)
+            k2 = d(y, control(y, t0 + 0.5 * span), w1)
             y = [p + 0.5 * span * q for p, q in zip(x, k2)]
-            k3 = d(y, control(y), w1)
+            k3 = d(y, control(y, t0 + 0.5 * span), w1)
             y = [p + span * q for p, q in zip(x, k3)]
-            u = control(y)
+            u = control(y, t0 + span)
             k4 = d(y, u, w2)
             x = [p + span / 6.0 * (q + 2.0 * r + 2.0 * s + v)
                  for p, q, r, s, v in zip(x, k1, k2, k3, k4)]
@@ -296,16 +296,17 @@ class Plant:
             return u
         return np.minimum(np.maximum(u, self._lo), self._hi)
 
-    def run_continuous(self, x0: Sequence[float], law: Callable[[np.ndarray], np.ndarray],
+    def run_continuous(self, x0: Sequence[float],
+                       law: Callable[[np.ndarray, float], np.ndarray],
                        t_out: np.ndarray, check: Callable[[float, np.ndarray], None],
                        chunk: float = 2.0) -> np.ndarray:
-        """Integrate ẋ = f(x, sat(law(x))) and return the states at ``t_out`` (m, n).
+        """Integrate ẋ = f(x, sat(law(x, t))) and return the states at ``t_out`` (m, n).
 
         With a disturbance, a chunk in which an event acts is integrated by 1 ms RK4 steps
         of the closed loop (the law evaluated at each stage), with the impulses applied; quiet
         chunks use LSODA (or the joint stops' path) as without.
 
-        ``law`` maps a state (n,) to an input (k,), both numpy.
+        ``law`` maps a state (n,) and the time (s) to an input (k,), both numpy.
         ``check(t, states)`` is called after every chunk with that chunk's states;
         it raises :class:`Divergence` (or a cancellation) to end the run early, in which
         case the exception carries the partial trajectory as ``states``.
@@ -337,8 +338,8 @@ class Plant:
                 for a, b in zip(seg[:-1], seg[1:]):
                     steps = max(1, math.ceil((b - a) / STOP_STEP - 1e-9))
                     h = (b - a) / steps
-                    for _ in range(steps):
-                        x = self._rk4(x, self.saturate(law(np.array(x)).tolist()), h)
+                    for s in range(steps):
+                        x = self._rk4(x, self.saturate(law(np.array(x), a + s * h).tolist()), h)
                     rows.append(x)
                 ys = np.array(rows)
             else:
@@ -357,7 +358,7 @@ class Plant:
                 raise
         return out
 
-    def _lsoda(self, x: list, law: Callable[[np.ndarray], np.ndarray], seg: np.ndarray
+    def _lsoda(self, x: list, law: Callable[[np.ndarray, float], np.ndarray], seg: np.ndarray
                ) -> np.ndarray:
         """States (len(seg), n) at the times ``seg`` from ``x`` at ``seg[0]``, by LSODA.
 
@@ -368,7 +369,7 @@ class Plant:
         f, sat, names = self._f, self.saturate_array, self.model.state_names
 
         def rhs(y: np.ndarray, t: float) -> list:
-            u = sat(law(y))
+            u = sat(law(y, t))
             xd = f(y.tolist(), u.tolist())
             if not math.isfinite(sum(xd)):  # one sum per call: NaN and ±inf both show
                 if not np.all(np.isfinite(u)):
