@@ -42,7 +42,8 @@ from typing import Mapping, Protocol
 
 import numpy as np
 
-from models import ConfigError, Model, did_you_mean, zoh
+from models import ConfigError, Model, zoh
+from models.errors import did_you_mean
 
 from .prediction import rk4_rollout, zoh_affine
 from .sensor import Sensor, stds_by_name

@@ -35,7 +35,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from models import ConfigError, Model, did_you_mean, reject_unknown
+from models import ConfigError, Model
+from models.errors import did_you_mean, reject_unknown
 
 
 class Reference:

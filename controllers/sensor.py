@@ -25,7 +25,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from models import ConfigError, Model, did_you_mean, whole_number
+from models import ConfigError, Model
+from models.errors import did_you_mean, whole_number
 from models.parameters import TS
 
 SENSOR_SAMPLE_TIME = TS
