@@ -42,7 +42,8 @@ def get(name: str, preset: str = "thesis", **overrides: float) -> Model:
     try:
         spec = SPECS[name]
     except KeyError:
-        raise ConfigError("model", f"unknown model {name!r}; allowed: {', '.join(NAMES)}") from None
+        raise ConfigError("model", f"unknown model {name!r}{did_you_mean(name, NAMES)}; "
+                          f"allowed: {', '.join(NAMES)}") from None
     return build(spec, preset, **overrides)
 
 

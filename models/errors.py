@@ -23,6 +23,9 @@ class ConfigError(ValueError):
         self.message = message
         super().__init__(f"{field}: {message}")
 
+    def __reduce__(self):  # intact across a process pool (the default passes one argument)
+        return type(self), (self.field, self.message)
+
 
 def did_you_mean(value: Any, allowed: Iterable[str]) -> str:
     """`` (did you mean 'x'?)`` for the allowed name closest to ``value``, or ``""``: the

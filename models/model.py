@@ -10,7 +10,7 @@ from typing import Mapping
 import numpy as np
 
 from .discretize import DiscreteModel, zoh
-from .errors import ConfigError
+from .errors import ConfigError, did_you_mean
 from .parameters import PRESETS, TS
 from .spec import ModelSpec
 
@@ -157,7 +157,8 @@ MAX_PARAM = 1e4
 def build(spec: ModelSpec, preset: str = "thesis", **overrides: float) -> Model:
     """Bind parameters to a model; see :func:`models.get`."""
     if preset not in PRESETS:
-        raise ConfigError("preset", f"unknown preset {preset!r}; allowed: {', '.join(PRESETS)}")
+        raise ConfigError("preset", f"unknown preset {preset!r}{did_you_mean(preset, PRESETS)}; "
+                          f"allowed: {', '.join(PRESETS)}")
     params = spec.default_params(preset)
     allowed = set(params) | set(spec.extra_params)
     for key, value in overrides.items():

@@ -5,4 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 . scripts/venv.sh
 ensure_venv .
+venv_hint
 exec .venv/bin/workbench serve "$@"

@@ -14,6 +14,7 @@ if ! command -v chromium >/dev/null 2>&1; then
 fi
 . scripts/venv.sh
 ensure_venv ".[test]"
+venv_hint
 export MPLBACKEND=Agg
 # pytest exits 5 when it collects nothing; under set -e that fails the run, as it should.
 .venv/bin/python -m pytest -q -p no:cacheprovider "$@"

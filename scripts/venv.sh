@@ -18,3 +18,8 @@ ensure_venv() {
   { [ -f "$stamp" ] && [ "$(head -n 1 "$stamp")" = "$key" ]; } || echo "$key" > "$stamp"
   echo "$target" >> "$stamp"
 }
+
+# venv_hint: how to reach the installed command, which setup does not put on the PATH.
+venv_hint() {
+  echo "headless: $PWD/.venv/bin/workbench --help (or: source $PWD/.venv/bin/activate; workbench --help)" >&2
+}

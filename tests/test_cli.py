@@ -1,5 +1,6 @@
 """The headless CLI: JSON contract, output files, one-line errors, reproduce, bench."""
 
+import io
 import json
 import subprocess
 import sys
@@ -19,6 +20,8 @@ def workbench(*args, cwd=ROOT, env=None, timeout=300):
 
 
 def test_run_json_has_the_contract_keys():
+    from workbench import Scenario, run
+
     p = workbench("run", str(SCENARIOS / "birotor_appendage_lqr.toml"), "--json")
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
@@ -30,7 +33,9 @@ def test_run_json_has_the_contract_keys():
     assert len(r["gain"]) == 3 and len(r["gain"][0]) == 8
     assert len(r["t"]) == len(r["states"]["x"]) == len(r["inputs"]["tau"])
     assert r["status"] == "ok"
-    assert abs(r["metrics"]["theta1"]["peak_min_deg"] + 6.03) < 0.1
+    same = run(Scenario.from_file(SCENARIOS / "birotor_appendage_lqr.toml"))
+    assert r["metrics"]["theta1"]["peak_min_deg"] == same.metrics["theta1"]["peak_min_deg"]
+    assert r["violations"] == same.violations
 
 
 def test_run_out_writes_json_csv_html(tmp_path):
@@ -213,3 +218,264 @@ def test_missing_data_is_an_error_not_an_empty_list(tmp_path, monkeypatch, capsy
         out, err = capsys.readouterr()
         assert out == "" and err.startswith(f"error: {field}: no "), (args, err)
         assert "lacks its data" in err and str(tmp_path) in err
+
+
+# -- issue 22: what a new user hits ------------------------------------------------------------
+def _tiny_study(folder: Path) -> Path:
+    path = folder / "study.toml"
+    path.write_text('[base]\nmodel = "birotor"\nduration = 1.0\n'
+                    '[grid]\n"initial.theta1" = [5.0, 10.0]\n')
+    return path
+
+
+def _tiny_suite(folder: Path) -> Path:
+    suite = folder / "suite"
+    suite.mkdir()
+    (suite / "tiny.toml").write_text('model = "birotor"\nduration = 1.0\n')
+    return suite
+
+
+def _error(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[-1]
+
+
+def test_processes_has_one_rule_and_one_message_in_plan_sweep_and_regress(tmp_path, capsys):
+    from workbench.apps.cli import build_parser, main
+
+    study, suite = _tiny_study(tmp_path), _tiny_suite(tmp_path)
+    commands = {"plan": ["plan", "thesis", "--monte-carlo", "1", "--theta1", "0",
+                         "--time-limit", "0.5"],
+                "sweep": ["sweep", str(study), "--out", str(tmp_path / "out")],
+                "regress": ["regress", str(suite), "--update"]}
+    for value in ("-3", "65"):
+        messages = set()
+        for name, args in commands.items():
+            assert main([*args, "--processes", value]) == 2, name
+            messages.add(_error(capsys))
+        assert messages == {f"error: --processes: must be a whole number in [0, 64], got "
+                            f"{value}"}, messages
+    for name, args in commands.items():  # 0: in this process, for all three
+        assert main([*args, "--processes", "0"]) == 0, (name, capsys.readouterr())
+        capsys.readouterr()
+    (sub,) = [a for a in build_parser()._actions if a.dest == "command"]
+    helped = {name: " ".join(sub.choices[name].format_help().split()) for name in commands}
+    assert all("0 to 64" in h and "in this process" in h for h in helped.values()), helped
+
+
+@pytest.mark.parametrize(("args", "flag"), [
+    (["--monte-carlo", "0"], "--monte-carlo"),
+    (["--monte-carlo", "20000"], "--monte-carlo"),
+    (["--time-limit", "-1"], "--time-limit"),
+    (["--monte-carlo", "1", "--time-limit", "0"], "--time-limit"),
+    # refused before a worker sees it (a worker's refusal broke the pool: an internal error)
+    (["--monte-carlo", "1", "--processes", "2", "--time-limit", "-1"], "--time-limit"),
+    (["--monte-carlo", "1", "--processes", "2", "--preset", "thesys"], "preset"),
+])
+def test_a_plan_error_names_the_flag_the_user_typed(args, flag, capsys):
+    from workbench.apps.cli import main
+
+    assert main(["plan", "thesis", "--theta1", "0", *args]) == 2
+    line = _error(capsys)
+    assert line.startswith(f"error: {flag}: "), line
+    assert "runs:" not in line and "time_limit" not in line
+
+
+def test_a_refused_sweep_leaves_its_folder_empty(tmp_path, capsys, monkeypatch):
+    from workbench.apps.cli import main
+    from workbench.batch import jobs
+
+    monkeypatch.setattr(jobs, "CONNECT_TIMEOUT_S", 0.5)
+    study = _tiny_study(tmp_path)
+    for i, bad in enumerate((["--processes", "-1"], ["--processes", "65"],
+                             ["--scheduler", "not-an-address"],
+                             ["--scheduler", "tcp://127.0.0.1:1"],  # nothing listens there
+                             ["--processes", "2", "--scheduler", "tcp://127.0.0.1:1"])):
+        out = tmp_path / f"out{i}"
+        assert main(["sweep", str(study), "--out", str(out), *bad]) == 2, bad
+        assert _error(capsys).startswith(f"error: {bad[0]}: "), bad
+        assert not out.exists(), (bad, sorted(p.name for p in out.iterdir()))
+        existing = tmp_path / f"existing{i}"  # a folder the user made: nothing put into it
+        existing.mkdir()
+        assert main(["sweep", str(study), "--out", str(existing), *bad]) == 2
+        capsys.readouterr()
+        assert list(existing.iterdir()) == [], bad
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_monte_carlo_progress_redraws_only_on_a_terminal(capsys, monkeypatch):
+    from workbench.apps.cli import main
+
+    args = ["plan", "thesis", "--monte-carlo", "2", "--theta1", "0", "--time-limit", "0.5",
+            "--processes", "0"]
+    assert main(args) == 0
+    out, err = capsys.readouterr()
+    assert "\r" not in err and "\r" not in out, repr(err)
+    lines = err.splitlines()
+    assert lines and lines[-1].startswith("2/2 runs"), lines  # plain lines, the last one final
+    assert "θ1(0) deg" in out.splitlines()[0]
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    assert main(args) == 0
+    assert "\r1/2 runs" in terminal.getvalue() and "\r2/2 runs" in terminal.getvalue()
+    assert terminal.getvalue().endswith("\n")
+
+
+def test_the_summary_table_says_the_unit_of_every_row(capsys):
+    from workbench.apps.cli import main
+    from workbench.engine.closed_loop import display_unit
+    from workbench import Scenario, run
+
+    path = SCENARIOS / "quadrotor_appendage_lqr.toml"
+    assert main(["run", str(path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[1].split() == ["state", "unit", "overshoot", "%", "settling", "s", "ss",
+                                "error", "%", "min", "max", "excess"]
+    r = run(Scenario.from_file(path))
+    rows = {line.split()[0]: line.split() for line in lines[2:2 + len(r.model.state_names)]}
+    assert list(rows) == list(r.model.state_names)
+    units = {name: row[1] for name, row in rows.items()}
+    assert units["x"] == "m" and units["vx"] == "m/s" and units["theta"] == "deg"
+    assert units["q"] == "deg/s" and units["theta_a_dot"] == "deg/s"
+    assert all(units[n] == display_unit(r.model, n) for n in units)
+    for name, row in rows.items():  # min and max are in the row's unit
+        key = "peak_min_deg" if units[name].startswith("deg") else "peak_min"
+        assert float(row[5]) == pytest.approx(r.metrics[name][key], rel=1e-3, abs=1e-9), name
+
+
+def test_bounds_exceeded_has_one_rule_for_the_line_and_the_table(capsys):
+    """Above EXCEEDED an excess is named in the line and shown in the table by the same
+    figure, in fixed notation with its unit; at or below it, neither (0 in the table)."""
+    from workbench import Scenario, run
+    from workbench.apps import cli
+    from workbench.engine import EXCEEDED, exceeded
+
+    r = run(Scenario(model="birotor_appendage", duration=1.0))
+    r.violations.update({"theta2": 7.0, "x": 2e-3, "z": 0.5 * EXCEEDED, "tau": 123456.0,
+                         "F1": EXCEEDED})
+    cli._print_summary(r)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].endswith("; bounds exceeded: x by 0.00200 m, theta2 by 401°, "
+                             "tau by 123456 N·m"), lines[0]
+    assert exceeded(r) == ["x by 0.00200 m", "theta2 by 401°", "tau by 123456 N·m"]
+    excess = {line.split()[0]: line.split()[-1] for line in lines[2:10]}
+    assert excess["x"] == "0.00200" and excess["theta2"] == "401" and excess["z"] == "0"
+    assert excess["theta1"] == "0" and excess["x_dot"] == "—"  # no bound
+    assert "input excess beyond bounds: F1 0 N, F2 0 N, tau 123456 N·m" in lines
+    assert not any("e+" in line or "e-0" in line for line in (lines[0], *lines[-2:-1]))
+
+
+def test_the_readmes_first_command_flies_within_its_bounds(capsys, monkeypatch):
+    """README's first headless command, run as written: every bound kept. Any shipped
+    scenario that leaves one says which in its file."""
+    from workbench import Scenario, run
+    from workbench.apps.cli import main
+    from workbench.engine import exceeded
+
+    block = (ROOT / "README.md").read_text().split("## Headless use", 1)[1]
+    first = block.split("```sh", 1)[1].splitlines()[1].split("#")[0].split()
+    assert first[:2] == ["workbench", "run"]
+    monkeypatch.chdir(ROOT)  # as in a checkout
+    assert main(first[1:]) == 0
+    line = capsys.readouterr().out.splitlines()[0]
+    assert line.endswith(": ok"), line
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        over = exceeded(run(Scenario.from_file(path)))
+        comments = " ".join(x for x in path.read_text().splitlines() if x.startswith("#"))
+        for item in over:
+            name = item.split()[0]
+            assert f"{name} " in comments and "bound" in comments, (path.name, item)
+
+
+@pytest.mark.parametrize(("text", "suffix"), [("", ".toml"), ("# only a comment\n", ".toml"),
+                                              ("{}", ".json"), ("", ".json")])
+def test_an_empty_scenario_file_is_an_error_naming_the_file(text, suffix, tmp_path, capsys):
+    from workbench.apps.cli import main
+
+    path = tmp_path / f"empty{suffix}"
+    path.write_text(text)
+    assert main(["run", str(path)]) == 2
+    line = _error(capsys)
+    assert line.startswith(f"error: scenario: {path}"), line
+    assert "empty" in line or "not valid JSON" in line, line
+
+
+def test_a_folder_is_named_a_folder(tmp_path, capsys):
+    from workbench.apps.cli import main
+
+    assert main(["run", str(tmp_path)]) == 2
+    line = _error(capsys)
+    assert line.startswith(f"error: scenario: {tmp_path} is a folder, not a scenario file")
+    assert f"workbench regress {tmp_path}" in line
+
+
+@pytest.mark.parametrize(("key", "typo", "meant"), [("model", "birotr", "birotor"),
+                                                    ("preset", "thesys", "thesis"),
+                                                    ("controller", "lqt", "lqr"),
+                                                    ("plant", "nonlinar", "nonlinear")])
+def test_a_misspelled_value_gets_a_did_you_mean(key, typo, meant, tmp_path, capsys):
+    from workbench.apps.cli import main
+
+    path = tmp_path / "typo.toml"
+    path.write_text(f'{key} = "{typo}"\n' if key == "model"
+                    else f'model = "birotor"\n{key} = "{typo}"\n')
+    assert main(["run", str(path)]) == 2
+    line = _error(capsys)
+    assert line.startswith(f"error: {key}: ") and f"(did you mean '{meant}'?)" in line, line
+
+
+def test_a_misspelled_model_or_preset_gets_a_did_you_mean_from_the_library_and_plan(capsys):
+    import models
+    from models import ConfigError
+    from workbench.apps.cli import main
+
+    for call, meant in ((lambda: models.get("quadrotr"), "quadrotor"),
+                        (lambda: models.get("birotor", "consistant"), "consistent")):
+        with pytest.raises(ConfigError, match=f"did you mean '{meant}'"):
+            call()
+    assert main(["plan", "thesis", "--preset", "consistant"]) == 2
+    assert "did you mean 'consistent'" in _error(capsys)
+
+
+def test_a_figure_without_its_extra_names_the_package_and_the_install_command(
+        monkeypatch, capsys):
+    """cvxpy and casadi (the bench extra) made unimportable: the MPC group's baselines are
+    null, and the log and --json say which package is missing and how to install it."""
+    import tomllib
+
+    from workbench.apps import bench
+    from workbench.apps.bench import mpc as mpc_bench
+    from workbench.apps.cli import main
+
+    monkeypatch.setitem(sys.modules, "cvxpy", None)  # import cvxpy raises ImportError
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    monkeypatch.setitem(bench.GROUPS, "mpc_short", lambda *, log=None, quick=False: {
+        **mpc_bench.bench_mpc("birotor_appendage", steps=4, baseline_steps=1, dpp_steps=1),
+        **mpc_bench.bench_nmpc("birotor_appendage", steps=4)})
+    assert main(["bench", "--json", "--only", "mpc_short"]) == 3
+    captured = capsys.readouterr()
+    figures = json.loads(captured.out)
+    missing = figures["bench_missing_extras"]
+    nulls = {k for k, v in figures.items() if v is None}
+    assert set(missing) == nulls and len(nulls) == 6 and figures["bench_failures"] == 6
+    # every pattern of NEEDS for these packages names a figure the group really returns
+    for pattern, package in bench.NEEDS.items():
+        if package in ("cvxpy", "casadi"):
+            assert any(__import__("fnmatch").fnmatchcase(k, pattern) for k in missing), pattern
+    install = f"{sys.executable} -m pip install -e '{ROOT}[bench]'"  # a checkout
+    assert missing["ampc_speedup_vs_cvxpy_dpp.birotor_appendage"] == {
+        "package": "cvxpy", "extra": "bench", "install": install}
+    assert missing["nmpc_cost_gap_vs_ipopt.birotor_appendage"]["package"] == "casadi"
+    for package in ("cvxpy", "casadi"):
+        line = next(x for x in captured.err.splitlines() if x.startswith(
+            f"MISSING EXTRA: {package} (the 'bench' extra) is not installed"))
+        assert line.endswith(f"install it with: {install}"), line
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"]
+    for package, extra in bench.EXTRAS.items():  # the extra named really installs it
+        assert any(req.startswith(package) for req in extras[extra]), (package, extra)

@@ -1,6 +1,7 @@
 """What a new user does with the project itself: install it from a wheel and use it from
-another folder; start it twice with ``./scripts/start.sh``. Each test builds a fresh
-virtual environment (pip's cache makes the dependencies quick: about 30 s each)."""
+another folder (every sub-command, the bench included); start it twice with
+``./scripts/start.sh``. Each test builds one fresh virtual environment and does all it checks
+in it (pip's cache makes the dependencies quick: about 30 s each)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -20,6 +22,8 @@ SETUPTOOLS_WARNING = re.compile(r"SetuptoolsDeprecationWarning|BuildBackendWarni
 """What a build backend complains with (pip's own notes about this machine's index
 configuration are not the project's)."""
 URL = re.compile(r"appendage workbench: (http://127\.0\.0\.1:\d+)")
+PACKAGES = ("models", "controllers", "planner", "workbench", "static")
+"""The checkout's top-level packages (pyproject.toml's packages.find include)."""
 
 
 def _copy_checkout(dest: Path) -> Path:
@@ -87,6 +91,12 @@ def test_a_wheel_installed_outside_the_checkout_works(tmp_path):
                 if SETUPTOOLS_WARNING.search(line)]
     assert not warnings, "\n".join(warnings)
     (wheel,) = (tmp_path / "dist").glob("appendage_workbench-*.whl")
+    # Every module and shipped file of the checkout's packages travels in the wheel (a
+    # subpackage missing from it fails only once installed: `workbench bench` did).
+    packed = set(zipfile.ZipFile(wheel).namelist())
+    shipped = {p.relative_to(src).as_posix() for top in PACKAGES for p in (src / top).rglob("*")
+               if p.is_file() and "__pycache__" not in p.parts}
+    assert shipped and not shipped - packed, sorted(shipped - packed)
 
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=120)
@@ -126,6 +136,29 @@ def test_a_wheel_installed_outside_the_checkout_works(tmp_path):
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["status"] == "ok"
 
+    from workbench.apps.cli import build_parser
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if a.dest == "command"]
+    assert set(sub.choices) >= {"run", "reproduce", "bench", "serve", "plan", "sweep", "regress"}
+    for command in sub.choices:  # every sub-command loads, with its exit statuses
+        helped = workbench(command, "--help")
+        assert helped.returncode == 0 and "exit status: 0" in helped.stdout, (command, helped)
+
+    bench = workbench("bench", "--quick", "--only", "lqr", "--json")
+    assert bench.returncode == 0, bench.stderr[-3000:]
+    figures = json.loads(bench.stdout)
+    assert figures["bench_failures"] == 0 and figures["bench_missing_extras"] == {}
+    assert isinstance(figures["lqr_rtf.quadrotor_appendage"], float)
+    # Installed from a wheel, a missing extra is installed by its package name, not from a
+    # checkout that is not there.
+    hint = subprocess.run(["python", "-c", "from workbench.apps.bench import install_command; "
+                           "print(install_command('bench'))"], cwd=elsewhere, env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert hint.returncode == 0, hint.stderr
+    assert hint.stdout.split()[-1] == "'appendage-workbench[bench]'" and " -e " not in hint.stdout
+    assert hint.stdout.startswith(str(venv / "bin" / "python")), hint.stdout
+
     _serve(["workbench", "serve", "--port", "0"], cwd=elsewhere, env=env)
 
 
@@ -135,6 +168,10 @@ def test_a_second_start_goes_straight_to_the_url(tmp_path):
     start = [str(clone / "scripts" / "start.sh"), "--port", "0"]
     _, first = _serve(start, cwd=tmp_path, env=env, timeout=600)
     assert "setting up .venv" in first, first
+    # `workbench` is not on the PATH after setup: the script says where it is.
+    assert f"headless: {clone}/.venv/bin/workbench --help" in first, first
+    assert f"source {clone}/.venv/bin/activate" in first, first
+    assert (clone / ".venv" / "bin" / "workbench").is_file()
     warnings = [line for line in first.splitlines() if SETUPTOOLS_WARNING.search(line)]
     assert not warnings, "\n".join(warnings)
     _, second = _serve(start, cwd=tmp_path, env=env)

@@ -1,5 +1,6 @@
-"""``workbench regress``: goldens written and held, drifts named (exit 1), bad input named
-(exit 2), tolerances from the command line and regress.toml, JUnit XML."""
+"""``workbench regress``: goldens written and held, drifts named (exit 3: it ran, the outcome
+is not ok; 1 stays an internal error), bad input named (exit 2), tolerances from the command
+line and regress.toml, JUnit XML."""
 
 from __future__ import annotations
 
@@ -62,14 +63,14 @@ def test_update_writes_goldens_and_a_run_holds_them_with_junit(suite, capsys, tm
     assert root.get("failures") == "0" and not root.findall(".//failure")
 
 
-def test_a_drift_is_named_with_its_first_quantity_and_exits_1(suite, capsys, tmp_path):
+def test_a_drift_is_named_with_its_first_quantity_and_exits_3(suite, capsys, tmp_path):
     g = _golden(suite, "appendage")
     g["metrics"]["x"]["peak_max"] += 0.01
     g["summary"]["thrust_effort"] *= 1.5
     _put(suite, "appendage", g)
     capsys.readouterr()
     junit = tmp_path / "regress.xml"
-    assert main(["regress", str(suite), "--junit", str(junit)]) == 1
+    assert main(["regress", str(suite), "--junit", str(junit)]) == 3
     out = capsys.readouterr().out
     line = next(x for x in out.splitlines() if x.startswith("appendage"))
     assert "DRIFT" in line and "x.peak_max" in line and "(+1 more)" in line
@@ -83,28 +84,28 @@ def test_tolerances_come_from_the_command_line_and_regress_toml(suite, capsys):
     g["metrics"]["x"]["settling_time"] *= 1 + 1e-4  # inside rtol 1e-3
     _put(suite, "birotor_lqr", g)
     assert main(["regress", str(suite)]) == 0
-    assert main(["regress", str(suite), "--rtol", "0", "--atol", "0"]) == 1
+    assert main(["regress", str(suite), "--rtol", "0", "--atol", "0"]) == 3
     assert "x.settling_time" in capsys.readouterr().out
     g["metrics"]["x"]["settling_time"] += 0.05
     _put(suite, "birotor_lqr", g)
-    assert main(["regress", str(suite)]) == 1
+    assert main(["regress", str(suite)]) == 3
     (suite / "regress.toml").write_text('[quantities]\n"*.settling_time" = { atol = 0.1 }\n')
     assert main(["regress", str(suite)]) == 0
     (suite / "regress.toml").write_text("rtol = 0.5\n")
     assert main(["regress", str(suite)]) == 0
-    assert main(["regress", str(suite), "--rtol", "1e-3"]) == 1  # the command line wins
+    assert main(["regress", str(suite), "--rtol", "1e-3"]) == 3  # the command line wins
 
 
 def test_a_changed_status_or_scenario_is_a_drift(suite, capsys):
     g = _golden(suite, "gui_export")
     g["status"] = "diverged"
     _put(suite, "gui_export", g)
-    assert main(["regress", str(suite)]) == 1
+    assert main(["regress", str(suite)]) == 3
     assert "status: 'diverged' → 'ok'" in capsys.readouterr().out
     main(["regress", str(suite), "--update"])
     path = suite / "birotor_lqr.toml"
     path.write_text(path.read_text().replace("duration = ", "duration = 1"))
-    assert main(["regress", str(suite)]) == 1
+    assert main(["regress", str(suite)]) == 3
     assert "scenario: the case file changed" in capsys.readouterr().out
 
 
@@ -138,7 +139,7 @@ def test_bad_suites_and_options_are_one_line_exit_2(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith(f"error: {field}: "), err
     shutil.copy(SCENARIOS / "birotor_lqr.toml", empty / "a.toml")
-    (empty / "a.json").write_text("{}")
+    (empty / "a.json").write_text('{"model": "birotor"}')
     with pytest.raises(Exception, match="two cases named 'a'"):
         load_cases(empty)
     (empty / "a.json").unlink()

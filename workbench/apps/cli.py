@@ -7,17 +7,58 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 from pathlib import Path
 from typing import Sequence
 
-EXIT_STATUSES = """exit status: 0 done (a run ended "ok", a plan reached its goal, every bench
-figure measured); 1 internal error (one line; --debug shows the traceback); 2 bad input (one
-line "error: <field>: <what is allowed>"); 3 the command ran but its outcome is not ok (a run
-ended "diverged", "failed" or "cancelled", a flight did not reach its goal, a bench figure
-could not be measured or missed its goal: the output says which)."""
+INTERNAL = "internal error"
+BAD_INPUT = "bad input"
+INTERRUPTED = "interrupted (Ctrl-C)"
+EXIT_CODES: dict[str, dict[int, str]] = {
+    # The one table of exit statuses: each command's --help epilog is built from it, and the
+    # README's table must say the same (tests/test_readme.py). 3 always means "it ran, but
+    # the outcome is not ok", distinct from 1 (a crash), so that a CI script can tell them.
+    "run": {0: 'the run ended "ok"', 1: INTERNAL, 2: BAD_INPUT,
+            3: 'it ended "diverged", "failed" or "cancelled" (the result still prints, with '
+               'its reason)', 130: INTERRUPTED},
+    "reproduce": {0: "the report is written (or the list printed)", 1: INTERNAL,
+                  2: BAD_INPUT, 130: INTERRUPTED},
+    "bench": {0: "every figure measured and every goal kept", 1: INTERNAL, 2: BAD_INPUT,
+              3: "a figure could not be measured (null in --json, counted in bench_failures; "
+                 "a missing extra is named with its install command) or missed its goal "
+                 "(bench_goals_missed)", 130: INTERRUPTED},
+    "sweep": {0: "every grid point has its row (a point that diverged or failed is a row "
+                 "with its status and reason)",
+              1: "internal error, or the Dask cluster was lost (the finished rows are kept)",
+              2: "bad input, refused before anything runs or is written",
+              3: "incomplete (a grid point without its row)",
+              130: "interrupted (the finished rows are kept: --resume runs the rest)"},
+    "regress": {0: "every case held (or --update wrote the goldens)", 1: INTERNAL,
+                2: "bad input (a missing or malformed golden file, a refused scenario: the "
+                   "file is named, before anything runs)",
+                3: "a case drifted (each is named)", 130: INTERRUPTED},
+    "plan": {0: "the flight reached the goal (a Monte Carlo batch: it ran)", 1: INTERNAL,
+             2: BAD_INPUT, 3: "the flight did not reach the goal (the result still prints, "
+                              "with its status and reason)", 130: INTERRUPTED},
+    "serve": {0: "stopped by Ctrl-C or SIGTERM", 1: INTERNAL, 2: BAD_INPUT,
+              130: "interrupted while starting (Ctrl-C)"},
+}
+"""Exit status → what it means, per command."""
+
+
+def exit_epilog(command: str) -> str:
+    """``exit status: 0 …; 1 …; …`` of ``command``, from :data:`EXIT_CODES`."""
+    return "exit status: " + "; ".join(f"{code} {text}"
+                                       for code, text in EXIT_CODES[command].items())
+
+
+EXIT_STATUSES = """exit status, every command: 0 done; 1 internal error (one line; --debug shows
+the traceback); 2 bad input (one line "error: <field>: <what is allowed>"); 3 the command ran
+but its outcome is not ok (a run ended "diverged", "failed" or "cancelled", a flight did not
+reach its goal, a bench figure could not be measured or missed its goal, a regression case
+drifted, a sweep is incomplete: the output says which); 130 interrupted. `workbench COMMAND
+--help` lists each command's own."""
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # python-control imports matplotlib
 # The engine's matrices are small (≤ 30×30, sparse QPs): BLAS threads only add contention
@@ -53,27 +94,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(result) -> None:
-    from ..engine.closed_loop import exceeded
+    from ..engine.closed_loop import display_unit, exceeded, excess_figure
 
     m = result.model
     over = exceeded(result)
     print(f"{m.title} — {result.scenario.controller}, preset {m.preset}: {result.status}"
           + (f" ({result.reason})" if result.reason else "")
           + (f"; bounds exceeded: {', '.join(over)}" if over else ""))
-    print(f"{'state':<12}{'overshoot %':>12}{'settling s':>12}{'ss error %':>12}"
+    # min, max and excess are in the row's unit (angles in degrees, else SI).
+    print(f"{'state':<12}{'unit':<7}{'overshoot %':>12}{'settling s':>12}{'ss error %':>12}"
           f"{'min':>12}{'max':>12}{'excess':>12}")
     for name in m.state_names:
         d = result.metrics[name]
-        unit = "_deg" if m.is_angle(name) else ""
+        deg = "_deg" if m.is_angle(name) else ""
         excess = result.violations.get(name)
-        if excess is not None and m.is_angle(name):
-            excess = math.degrees(excess)
-        print(f"{name:<12}{_fmt(d['overshoot_pct']):>12}{_fmt(d['settling_time']):>12}"
-              f"{_fmt(d['steady_state_error_pct']):>12}{_fmt(d['peak_min' + unit]):>12}"
-              f"{_fmt(d['peak_max' + unit]):>12}{_fmt(excess):>12}")
-    inputs = [f"{n} {result.violations[n]:.3g}" for n in m.input_names if n in result.violations]
+        print(f"{name:<12}{display_unit(m, name):<7}{_fmt(d['overshoot_pct']):>12}"
+              f"{_fmt(d['settling_time']):>12}{_fmt(d['steady_state_error_pct']):>12}"
+              f"{_fmt(d['peak_min' + deg]):>12}{_fmt(d['peak_max' + deg]):>12}"
+              f"{'—' if excess is None else excess_figure(m, name, excess):>12}")
+    inputs = [f"{n} {excess_figure(m, n, result.violations[n])} {display_unit(m, n)}"
+              for n in m.input_names if n in result.violations]
     if inputs:
-        print("input excess beyond bounds (N, N·m): " + ", ".join(inputs))
+        print("input excess beyond bounds: " + ", ".join(inputs))
     s = result.summary
     print(f"cost ∫(eᵀQe+ūᵀRū)dt = {s['cost_integral']:.4f}, mean {s['cost_mean']:.4f} over "
           f"{s['cost_horizon_s']:.1f} s; thrust effort {s['thrust_effort']:.3f} N·s; "
@@ -113,9 +155,13 @@ def _runner_options(args: argparse.Namespace) -> tuple[int | None, str | None]:
     """(processes, scheduler) of ``--processes`` / ``--scheduler``: one or the other."""
     from models import ConfigError
 
+    from ..batch.jobs import check_processes
+
     if args.processes is not None and args.scheduler is not None:
         raise ConfigError("--processes", "the Dask cluster's workers run the jobs with "
                           "--scheduler; --processes sizes the local pool only")
+    if args.processes is not None:
+        check_processes(args.processes)
     return args.processes, args.scheduler
 
 
@@ -127,24 +173,32 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     processes, scheduler = _runner_options(args)
     study = Study.from_file(study_path(args.study))  # every point checked before any runs
     out = Path(args.out)
+    # The pool (or the cluster) is reached before DIR gets a file: a sweep refused for its
+    # --processes or --scheduler leaves no empty results behind.
+    pool = batch.executor(processes, scheduler)
     shown = batch.TerminalProgress(sys.stderr, unit="points")
     print(f"sweep {study.name}: {len(study.points())} grid points"
           + (" with the conventional partner" if study.partner else "") + f" → {out}",
           file=sys.stderr)
     try:
-        result = run_study(study, out=out, resume=args.resume, processes=processes,
-                           scheduler=scheduler, progress=shown,
+        result = run_study(study, out=out, resume=args.resume, pool=pool, progress=shown,
                            log=lambda s: print(s, file=sys.stderr))
-    except (KeyboardInterrupt, batch.BatchLost) as exc:
+    except BaseException as exc:
+        pool.stop_now()  # Ctrl-C or a lost cluster: running jobs end now
+        if not isinstance(exc, (KeyboardInterrupt, batch.BatchLost)):
+            raise
         shown.close()
         rows = ResultStore.read_rows(out)
-        write_report(StudyResult(study, rows, 0, 0, 0.0, False, out), out)
+        if out.is_dir():  # not when stopped before the folder was made
+            write_report(StudyResult(study, rows, 0, 0, 0.0, False, out), out)
         what = ("interrupted" if isinstance(exc, KeyboardInterrupt)
                 else f"error: --scheduler: {exc}")
         print(f"{what}: {len(rows)} of {len(study.points())} rows kept in {out}; "
               f"`workbench sweep {args.study} --out {args.out} --resume` runs the rest",
               file=sys.stderr)
         return 130 if isinstance(exc, KeyboardInterrupt) else 1
+    finally:
+        pool.shutdown(wait=True)  # nothing left after stop_now
     shown.close()
     report = write_report(result, out)
     for name in (ResultStore.DB, ResultStore.CSV):
@@ -177,13 +231,13 @@ def _cmd_regress(args: argparse.Namespace) -> int:
     if args.junit:
         Path(args.junit).write_text(junit_xml(result), encoding="utf-8")
         print(f"wrote {args.junit}", file=sys.stderr)
-    return 1 if result.drifted and not result.updated else 0
+    return 3 if result.drifted and not result.updated else 0
 
 
 def _add_runner_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--processes", type=int, metavar="N",
-                   help="local worker processes (default: the cores here; 0 runs in this "
-                   "process)")
+                   help="local worker processes, 0 to 64 (default: the cores here; 0 runs "
+                   "in this process)")
     from ..batch.jobs import add_scheduler_option
 
     add_scheduler_option(p)
@@ -200,10 +254,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     sub = p.add_subparsers(dest="command", required=True)
 
-    r = sub.add_parser("run", help="run one scenario file (TOML or JSON) or a shipped scenario",
-                       epilog="exit status: 0 the run ended \"ok\"; 2 bad input; 3 it ended "
-                       "\"diverged\", \"failed\" or \"cancelled\" (the result still "
-                       "prints, with its reason)")
+    r = sub.add_parser("run", help="run one scenario file (TOML or JSON) or a shipped scenario")
     r.add_argument("scenario", nargs="?",
                    help="scenario file, or the name of a shipped scenario (see --list)")
     r.add_argument("--list", action="store_true", help="list the shipped scenarios")
@@ -219,24 +270,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="Monte Carlo runs per angle (default: the experiment's, 100)")
     rp.set_defaults(func=_cmd_reproduce)
 
-    b = sub.add_parser("bench", help="measure speed; figures and ratios",
-                       epilog="A figure that could not be measured is null in --json and "
-                       "counted in bench_failures; a promise missed (memory_growth_ratio "
-                       "> 1.10) is counted in bench_goals_missed. exit status: 0 all "
-                       "measured and kept; 2 bad input; 3 otherwise.")
+    b = sub.add_parser("bench", help="measure speed; figures and ratios")
     b.add_argument("--json", action="store_true",
-                   help="one flat JSON object of numbers (null: not measured); the log goes "
-                   "to stderr")
+                   help="one flat JSON object of numbers (null: not measured), and "
+                   "bench_missing_extras: {figure: {package, extra, install}} for figures "
+                   "whose baseline library is not installed; the log goes to stderr")
     b.add_argument("--quick", action="store_true", help="fewer repetitions (every group)")
     b.add_argument("--only", action="append", help="run only these groups (repeatable)")
     b.set_defaults(func=_cmd_bench)
 
     sw = sub.add_parser("sweep", help="run every point of a design study's grid (and its "
-                        "conventional partner); rows as they finish, report.html",
-                        epilog="exit status: 0 every grid point has its row (a point that "
-                        "diverged or failed is a row with its status and reason); 2 bad "
-                        "input, before anything runs; 3 incomplete; 130 interrupted (the "
-                        "finished rows are kept: --resume runs the rest)")
+                        "conventional partner); rows as they finish, report.html")
     sw.add_argument("study", help="study file (TOML: [base], [grid], [study]) or the name of "
                     "a shipped study (appendage_benefit)")
     sw.add_argument("--out", required=True, metavar="DIR",
@@ -248,10 +292,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=_cmd_sweep)
 
     rg = sub.add_parser("regress", help="run a folder of scenarios and compare each with its "
-                        "golden result (<name>.golden.json)",
-                        epilog="exit status: 0 every case held (or --update wrote the "
-                        "goldens); 1 a case drifted (each is named); 2 bad input (a missing "
-                        "or malformed golden file is named)")
+                        "golden result (<name>.golden.json)")
     rg.add_argument("suite", metavar="SUITE_DIR", help="folder of scenario files (.toml, .json, "
                     "GUI exports) with their goldens and an optional regress.toml")
     rg.add_argument("--update", action="store_true", help="write the golden results")
@@ -266,6 +307,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_serve_parser(sub)
     add_plan_parser(sub)
+    for name, command in sub.choices.items():
+        command.epilog = exit_epilog(name)
     return p
 
 

@@ -9,16 +9,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 from ..batch import jobs as batch
 
 
 def add_plan_parser(sub) -> None:
-    p = sub.add_parser("plan", help="MPC-Graph planning and A-MPC flight on an obstacle map",
-                       epilog="exit status: 0 the flight reached the goal (a Monte Carlo batch: "
-                       "it ran); 2 bad input; 3 the flight did not reach the goal (the result "
-                       "still prints, with its status and reason)")
+    # Its epilog (the exit statuses) is set by workbench.apps.cli from its one table.
+    p = sub.add_parser("plan", help="MPC-Graph planning and A-MPC flight on an obstacle map")
     p.add_argument("map", help="a shipped map name (planar: thesis, narrow_passage, cluttered; "
                    "3-D: pillar_forest, wall_window, warehouse) or a JSON file")
     p.add_argument("--seed", type=int, default=0, help="graph seed (default 0)")
@@ -37,7 +36,9 @@ def add_plan_parser(sub) -> None:
                    help="planar maps: birotor_appendage (default) | birotor; 3-D maps: "
                    "quadrotor_appendage (default) | quadrotor")
     p.add_argument("--preset", default="thesis", help="thesis | consistent")
-    p.add_argument("--processes", type=int, default=1, help="Monte Carlo worker processes")
+    p.add_argument("--processes", type=int, default=1, metavar="N",
+                   help="local worker processes of a --monte-carlo batch, 0 to 64 (default 1; "
+                   "0 and 1 run the flights in this process)")
     batch.add_scheduler_option(p)
     p.add_argument("--time-limit", type=float, default=60.0, dest="time_limit",
                    help="flight time limit in s (default 60)")
@@ -45,6 +46,9 @@ def add_plan_parser(sub) -> None:
 
 
 _ANGLE_OPTIONS = {"theta1": "--theta1", "theta": "--pitch"}
+FLAGS = {"runs": "--monte-carlo", "time_limit": "--time-limit", "processes": "--processes"}
+"""The engine's names of ``plan``'s settings whose flag is spelled otherwise: an error names
+the flag the user typed."""
 
 
 def _angles(args: argparse.Namespace, angle_state: str) -> list[float] | None:
@@ -65,20 +69,37 @@ def _angles(args: argparse.Namespace, angle_state: str) -> list[float] | None:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
+    from models import ConfigError
+
+    try:
+        return _plan(args)
+    except ConfigError as exc:
+        if exc.field in FLAGS:
+            raise ConfigError(FLAGS[exc.field], exc.message) from None
+        raise
+
+
+def _plan(args: argparse.Namespace) -> int:
     from ..engine import planning
 
+    batch.check_processes(args.processes)  # one rule with sweep and regress, batch or not
     omap = planning.load_map(args.map)
     veh, model = planning.vehicles_for(omap, args.model)
     angles = _angles(args, veh.angle_state)
     if args.monte_carlo is not None:
-        summary = planning.monte_carlo(
-            omap, runs=args.monte_carlo, initial_angles_deg=angles, seed=args.seed,
-            model=model, preset=args.preset, processes=args.processes,
-            executor=batch.monte_carlo_executor(args.processes, args.scheduler),
-            time_limit=args.time_limit,
-            progress=None if args.json else _progress)
+        shown = batch.TerminalProgress(sys.stderr, unit="runs")
+        start = time.perf_counter()
+        try:
+            summary = planning.monte_carlo(
+                omap, runs=args.monte_carlo, initial_angles_deg=angles, seed=args.seed,
+                model=model, preset=args.preset, processes=args.processes,
+                executor=batch.monte_carlo_executor(args.processes, args.scheduler),
+                time_limit=args.time_limit,
+                progress=None if args.json else (
+                    lambda done, total: shown(batch.Progress.measure(done, total, start, done))))
+        finally:
+            shown.close()
         if not args.json:
-            print(file=sys.stderr)
             print(planning.monte_carlo_table(summary))
         if args.out:
             from ..reports.planning_plots import monte_carlo_figure
@@ -113,6 +134,3 @@ def _write(out: Path, stem: str, data: dict, fig) -> None:
     fig.write_html(out / f"{stem}.html", include_plotlyjs=True)
     print(f"wrote {out / (stem + '.json')} and {out / (stem + '.html')}", file=sys.stderr)
 
-
-def _progress(done: int, total: int) -> None:
-    print(f"\r{done}/{total} runs", end="", file=sys.stderr, flush=True)

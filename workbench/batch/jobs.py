@@ -290,12 +290,23 @@ def executor(processes: int | None = None, scheduler: str | None = None, *,
     if scheduler is not None:
         ex = _dask(scheduler)
     else:
-        n = default_processes() if processes is None else whole_number(
-            "--processes", processes, 0, MAX_PROCESSES)
+        n = default_processes() if processes is None else check_processes(processes)
         ex = BatchExecutor("inline", 1) if n == 0 else BatchExecutor("local", n)
     if at_exit:
         atexit.register(ex.shutdown, wait=False, cancel_futures=True)
     return ex
+
+
+def check_processes(processes: Any) -> int:
+    """``--processes`` of ``sweep``, ``regress`` and ``plan``, one rule for all three: a whole
+    number in [0, MAX_PROCESSES], 0 running the jobs in this process.
+
+    Raises
+    ------
+    ConfigError
+        ``--processes`` otherwise.
+    """
+    return whole_number("--processes", processes, 0, MAX_PROCESSES)
 
 
 def monte_carlo_executor(processes: int = 1, scheduler: str | None = None) -> BatchExecutor:

@@ -296,10 +296,45 @@ THRUST_INPUTS = ("F1", "F2", "U1")
 """The thrust inputs (N) whose total variation measures chattering."""
 
 EXCEEDED = 1e-3
-"""Excess (SI: m, rad, N, N·m) above which a result says that a bound was exceeded; below
-it, the solver tolerance of a bound an MPC holds (OSQP at eps 1e-4 meets an active state
-bound to ≈ 1e-3 rad), or a quadrotor's LQR climbing half a millimetre above the z ≥ 0 bound
-of Table 6.7 (E9)."""
+"""The one rule for "a bound was exceeded": an excess above this (SI: m, rad, N, N·m; 1e-3
+rad = 0.057°) counts, one at or below it does not. Below it lies the solver tolerance of a
+bound an MPC holds (OSQP at eps 1e-4 meets an active state bound to ≈ 1e-3 rad), or a
+quadrotor's LQR climbing half a millimetre above the z ≥ 0 bound of Table 6.7 (E9).
+``result.violations`` keeps every excess as computed; :func:`exceeded` (the summary line of
+``workbench run`` and the browser's message) and :func:`excess_figure` (the run's table)
+apply this rule, so the line and the table always agree."""
+
+
+def display_unit(model: Model, name: str) -> str:
+    """The unit a state or input of ``model`` is shown in: degrees for angles (``deg``,
+    ``deg/s``), else SI (``m``, ``m/s``, ``N`` for thrusts, ``N·m`` for moments and joint
+    torques)."""
+    if name in model.input_names:
+        return "N" if name in THRUST_INPUTS else "N·m"
+    if name in model.spec.rate_states:
+        return "deg/s"
+    if model.is_angle(name):
+        return "deg"
+    return "m/s" if name.endswith("_dot") or name in ("vx", "vy", "vz") else "m"
+
+
+def fixed(value: float, digits: int = 3) -> str:
+    """``value`` with ``digits`` significant digits in fixed notation, never an exponent:
+    ``19.2``, ``400``, ``0.0573``, ``12345``."""
+    if value == 0 or not math.isfinite(value):
+        return f"{value:g}"
+    decimals = max(0, digits - 1 - math.floor(math.log10(abs(value))))
+    return f"{value:.{decimals}f}"
+
+
+def excess_figure(model: Model, name: str, excess: float) -> str:
+    """An excess beyond a bound (SI, as in ``result.violations``) in its display unit
+    (:func:`display_unit`, without it) by the rule of :data:`EXCEEDED`: ``"0"`` at or
+    below it, else the number in fixed notation (3 significant digits)."""
+    if excess <= EXCEEDED:
+        return "0"
+    in_deg = name in model.state_names and model.is_angle(name)
+    return fixed(math.degrees(excess) if in_deg else excess)
 
 
 def operating_bounds(model: Model, scn: Scenario
@@ -331,15 +366,13 @@ def violations(model: Model, x: np.ndarray, u: np.ndarray, state_lo: np.ndarray,
 
 
 def exceeded(result: "Result") -> list[str]:
-    """``"theta2 by 3.1°"`` for every bound the run exceeded (angles in degrees)."""
+    """``"theta2 by 19.2°"``, ``"tau by 8.40 N·m"``: every bound the run exceeded by more
+    than :data:`EXCEEDED`, with the figure of :func:`excess_figure` and its unit."""
     m = result.model
     out = []
     for name, v in result.violations.items():
-        if v <= EXCEEDED:
-            continue
-        if name in m.state_names:
-            out.append(f"{name} by {math.degrees(v):.2g}°" if m.is_angle(name)
-                       else f"{name} by {v:.3g} m")
-        else:  # thrusts in N, moments and joint torques in N·m
-            out.append(f"{name} by {v:.3g} {'N' if name in ('F1', 'F2', 'U1') else 'N·m'}")
+        if v > EXCEEDED:
+            unit = display_unit(m, name)
+            out.append(f"{name} by {excess_figure(m, name, v)}"
+                       + ("°" if unit == "deg" else f" {unit}"))
     return out

@@ -266,8 +266,7 @@ def fly(map_ref: Any, *, seed: int = 0, initial: Mapping[str, float] | None = No
     """
     omap = load_map(map_ref)
     veh, model = vehicles_for(omap, model)
-    if not (isinstance(time_limit, (int, float)) and 0 < time_limit <= 3600):
-        raise ConfigError("time_limit", f"must be in (0, 3600] s, got {time_limit!r}")
+    _check_time_limit(time_limit)
     start = time.perf_counter()
     cover, path = plan(omap, seed=seed)
     m = models.get(model, preset)
@@ -281,6 +280,11 @@ def fly(map_ref: Any, *, seed: int = 0, initial: Mapping[str, float] | None = No
         input_names=m.input_names, axes=veh.axes, settings=settings, cancel=cancel,
         progress=progress, diverged=lambda x: divergence_reason(m, x))
     return FlightResult(m, cover, flight, seed, time.perf_counter() - start, settings)
+
+
+def _check_time_limit(time_limit: Any) -> None:
+    if not (isinstance(time_limit, (int, float)) and 0 < time_limit <= 3600):
+        raise ConfigError("time_limit", f"must be in (0, 3600] s, got {time_limit!r}")
 
 
 def default_noise(model: str) -> dict[str, float]:
@@ -349,7 +353,9 @@ def monte_carlo(map_ref: Any, *, runs: int = 100,
     omap = load_map(map_ref)
     veh, model = vehicles_for(omap, model)
     whole_number("runs", runs, 1, 10_000)
-    whole_number("processes", processes, 1, 64)
+    whole_number("processes", processes, 0, 64)  # 0 and 1: in this process
+    _check_time_limit(time_limit)  # here, not in a worker: every flight would refuse it
+    models.get(model, preset)  # the preset too
     angles = veh.angles if initial_angles_deg is None else initial_angles_deg
     names = models.SPECS[model].input_names
     torques = {n for spec in models.SPECS.values() for n in spec.appendage_inputs}

@@ -89,6 +89,8 @@ def read_file(path: str | Path, field_name: str) -> str:
     """The text of a user's file (UTF-8, at most MAX_FILE_BYTES), or a ConfigError naming
     ``field_name``."""
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(field_name, f"{path} is a folder, not a file")
     if not path.is_file():
         raise ConfigError(field_name, f"no such file: {path}")
     if path.stat().st_size > MAX_FILE_BYTES:
@@ -146,6 +148,10 @@ class Scenario:
             raise ConfigError("scenario", f"{source} is not valid {kind}: {exc}") from None
         if json_format and isinstance(data, dict) and isinstance(data.get("scenario"), dict):
             data = data["scenario"]  # an exported result or settings file carries its scenario
+        if data == {}:  # an empty file is a mistake, not a request for the default scenario
+            models_ = " | ".join(json.dumps(n) for n in models.NAMES)
+            raise ConfigError("scenario", f"{source} is empty (no settings); a scenario file "
+                              f"sets at least model = {models_}")
         return cls.from_dict(data)
 
     @classmethod
@@ -272,6 +278,9 @@ def scenario_path(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if path.is_file():
         return path
+    if path.is_dir():
+        raise ConfigError("scenario", f"{path} is a folder, not a scenario file (TOML or "
+                          f"JSON); `workbench regress {path}` runs a folder of scenarios")
     name = str(name_or_path)
     shipped = shipped_scenarios()
     stem = name[:-5] if name.endswith(".toml") else name
@@ -400,7 +409,8 @@ def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
 
 def _choice(field_name: str, value: Any, allowed: tuple[str, ...]) -> None:
     if value not in allowed:
-        raise ConfigError(field_name, f"{value!r} is not one of {', '.join(allowed)}")
+        raise ConfigError(field_name, f"unknown value {value!r}{did_you_mean(value, allowed)}; "
+                          f"allowed: {', '.join(allowed)}")
 
 
 def _number(field_name: str, value: Any, *, low: float, high: float,

@@ -7,6 +7,9 @@ A figure a group could not measure (NaN, ±inf or None: a latency with no sample
 baseline whose library is missing) stays in the output as None (JSON null) and is counted
 in ``bench_failures``; a figure beyond a promise of the README (:data:`GOALS`) is counted in
 ``bench_goals_missed``. ``workbench bench`` exits with status 3 when either is non-zero.
+A figure whose baseline needs an optional package (:data:`NEEDS`) that is not installed is
+named in ``bench_missing_extras`` with the package, its extra and the command that installs
+it (:func:`install_command`), and so is it in the log.
 
 The groups live one module each in this package (``dynamics``, ``lqr``, ``mpc``,
 ``planner``, ``gui``, ``load``, ``fuzz``; ``probe`` is the websocket client the load group
@@ -16,14 +19,18 @@ drives the server with) and are imported only when they run: nothing outside
 
 from __future__ import annotations
 
+import fnmatch
 import importlib
 import inspect
 import math
 import os
 import platform
+import shlex
 import statistics
+import sys
 import time
-from typing import Callable, Iterable
+from pathlib import Path
+from typing import Any, Callable, Iterable
 
 import models
 
@@ -75,7 +82,26 @@ GOALS_AT_LEAST: dict[str, float] = {
                                                          "pillar_forest")},
 }
 """Lower bounds: a figure below its bound is counted as missed."""
-"""Upper bounds the README promises; a figure above its bound is a missed goal."""
+
+EXTRAS: dict[str, str] = {"cvxpy": "bench", "casadi": "bench", "distributed": "cluster"}
+"""Optional packages some figures' baselines need → the extra of pyproject.toml that
+installs each."""
+
+NEEDS: dict[str, str] = {
+    # figure (a shell pattern) → the optional package its baseline runs on
+    "ampc_speedup_vs_cvxpy_dpp.*": "cvxpy",
+    "ampc_speedup_vs_baseline.*": "cvxpy",
+    "ampc_first_move_gap_vs_cvxpy_n.*": "cvxpy",
+    "nmpc_cost_gap_vs_ipopt.*": "casadi",  # IPOPT through CasADi
+    "nmpc_speedup_vs_ipopt.*": "casadi",
+    "ipopt_step_ms_median.*": "casadi",
+    "sweep_runs_per_s.dask2": "distributed",  # a Dask LocalCluster
+    "sweep_dask_vs_local.2": "distributed",
+}
+"""Figures that need an optional package (:data:`EXTRAS`): without it they are null."""
+
+ROOT = Path(__file__).resolve().parents[3]
+"""The folder holding the ``workbench`` package: a checkout, or site-packages."""
 
 
 def median_time(fn: Callable[[], object], repeats: int) -> float:
@@ -141,10 +167,56 @@ def machine() -> str:
             f"load {load:.2f}; Python {platform.python_version()}, OSQP {osqp.__version__}")
 
 
+def installed(package: str) -> bool:
+    """Whether the optional ``package`` can be imported here."""
+    try:
+        importlib.import_module(package)
+    except ImportError:
+        return False
+    return True
+
+
+def install_command(extra: str) -> str:
+    """The command that installs ``extra`` into the environment this runs in: from a
+    checkout (the project's pyproject.toml beside the package) ``<python> -m pip install -e
+    '<checkout>[extra]'`` (editable, as scripts/start.sh and scripts/test.sh install it),
+    from an installed wheel ``<python> -m pip install 'appendage-workbench[extra]'``."""
+    python = shlex.quote(sys.executable)
+    pyproject = ROOT / "pyproject.toml"
+    try:
+        checkout = 'name = "appendage-workbench"' in pyproject.read_text(encoding="utf-8")
+    except OSError:
+        checkout = False
+    target = (f"-e {shlex.quote(f'{ROOT}[{extra}]')}" if checkout
+              else shlex.quote(f"appendage-workbench[{extra}]"))
+    return f"{python} -m pip install {target}"
+
+
+def missing_extras(figures: Figures) -> dict[str, dict[str, str]]:
+    """For every figure that was not measured (None) and needs an optional package that is
+    not installed (:data:`NEEDS`): ``{figure: {"package", "extra", "install"}}``."""
+    out: dict[str, dict[str, str]] = {}
+    known: dict[str, bool] = {}
+    for name, value in figures.items():
+        if value is not None:
+            continue
+        package = next((p for pattern, p in NEEDS.items() if fnmatch.fnmatchcase(name, pattern)),
+                       None)
+        if package is None:
+            continue
+        if package not in known:
+            known[package] = installed(package)
+        if not known[package]:
+            extra = EXTRAS[package]
+            out[name] = {"package": package, "extra": extra, "install": install_command(extra)}
+    return out
+
+
 def run_bench(*, quick: bool = False, only: Iterable[str] | None = None, log: Log = None
-              ) -> Figures:
+              ) -> dict[str, Any]:
     """Run the benchmark groups (all, or ``only``) and return every figure by name, plus
-    ``bench_failures`` (figures not measured: None) and ``bench_goals_missed``.
+    ``bench_failures`` (figures not measured: None), ``bench_goals_missed`` and
+    ``bench_missing_extras`` (:func:`missing_extras`: why some of those figures are None).
 
     Raises
     ------
@@ -174,11 +246,20 @@ def run_bench(*, quick: bool = False, only: Iterable[str] | None = None, log: Lo
                      if out.get(k) is not None and out[k] > bound]  # type: ignore[operator]
                     + [f"{k} = {out[k]:.3f} < {bound:g}" for k, bound in GOALS_AT_LEAST.items()
                        if out.get(k) is not None and out[k] < bound])  # type: ignore[operator]
+    extras = missing_extras(out)
     if log:
         if failures:
             log(f"NOT MEASURED ({len(failures)}): {', '.join(failures)} (null in --json)")
+        for package in sorted({e["package"] for e in extras.values()}):
+            names = [k for k, e in extras.items() if e["package"] == package]
+            e = extras[names[0]]
+            log(f"MISSING EXTRA: {package} (the '{e['extra']}' extra) is not installed, so "
+                f"{len(names)} figure{'s' if len(names) > 1 else ''} could not be measured "
+                f"({', '.join(names)}); install it with: {e['install']}")
         for line in missed:
             log(f"GOAL MISSED: {line}")
-    out["bench_failures"] = float(len(failures))
-    out["bench_goals_missed"] = float(len(missed))
-    return out
+    result: dict[str, Any] = dict(out)
+    result["bench_failures"] = float(len(failures))
+    result["bench_goals_missed"] = float(len(missed))
+    result["bench_missing_extras"] = extras
+    return result
