@@ -20,6 +20,7 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 . scripts/venv.sh
 ensure_venv ".[test]"
+venv_hint
 export MPLBACKEND=Agg
 # pytest exits 5 when it collects nothing; under set -e that fails the run, as it should.
 .venv/bin/python -m pytest -q -p no:cacheprovider "$@"
