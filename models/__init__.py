@@ -12,7 +12,7 @@ from __future__ import annotations
 from . import birotor, birotor_appendage, quadrotor, quadrotor_appendage
 from .discretize import DiscreteModel, zoh
 from .disturbances import Disturbance, DisturbanceSchedule
-from .errors import ConfigError
+from .errors import ConfigError, did_you_mean
 from .model import Model, build
 from .parameters import G, PRESETS, TABLE_4_1, TS
 from .plant import Plant
