@@ -131,6 +131,11 @@ def test_a_wheel_installed_outside_the_checkout_works(tmp_path):
 
     scenarios = workbench("run", "--list")
     assert scenarios.returncode == 0 and "quadrotor_appendage_lqr" in scenarios.stdout.split()
+    lessons = workbench("lesson", "--list")  # the lessons travel in the wheel and load
+    assert lessons.returncode == 0, lessons.stderr
+    assert [line.split()[0] for line in lessons.stdout.splitlines()] == sorted(
+        p.stem for p in (ROOT / "static" / "lessons").glob("*.toml"))
+
     run = workbench("run", "quadrotor_appendage_lqr", "--json")
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["status"] == "ok"

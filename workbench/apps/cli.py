@@ -194,6 +194,7 @@ def _add_runner_options(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     # Every sub-command is part of the package: a module that fails to import is a broken
     # installation and must say so (main), not vanish from the choices.
+    from .lesson_cli import add_lesson_parser
     from .plan_cli import add_plan_parser
     from .server import add_serve_parser
 
@@ -268,6 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_serve_parser(sub)
     add_plan_parser(sub)
+    add_lesson_parser(sub)
     return p
 
 

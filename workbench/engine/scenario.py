@@ -245,6 +245,44 @@ class Scenario:
         return "\n".join(lines) + "\n"
 
 
+def shipped_names(folder: Path, field_name: str, what: str) -> tuple[str, ...]:
+    """Names of the shipped ``folder/*.toml`` files (``what``: "scenarios", "lessons" …),
+    sorted.
+
+    Raises
+    ------
+    ConfigError
+        ``field_name`` when there are none: the installation lacks its data.
+    """
+    names = tuple(sorted(p.stem for p in folder.glob("*.toml")))
+    if not names:
+        raise ConfigError(field_name, f"no shipped {what} in {folder}: this installation "
+                          f"lacks its data (static/{folder.name}); reinstall "
+                          "appendage-workbench")
+    return names
+
+
+def shipped_file(name_or_path: str | Path, folder: Path, field_name: str, what: str) -> Path:
+    """A file of the user's (an existing path) or a shipped one by name (``folder/<name>.toml``;
+    ``what`` names its kind, "scenario" …).
+
+    Raises
+    ------
+    ConfigError
+        ``field_name`` when it is neither, listing the shipped names.
+    """
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    name = str(name_or_path)
+    shipped = shipped_names(folder, field_name, f"{what}s")
+    stem = name[:-5] if name.endswith(".toml") else name
+    if "/" not in name and stem in shipped:
+        return folder / f"{stem}.toml"
+    raise ConfigError(field_name, f"no such file or shipped {what}: {name[:200]}"
+                      f"{did_you_mean(stem, shipped)}; shipped: {', '.join(shipped)}")
+
+
 def shipped_scenarios() -> tuple[str, ...]:
     """Names of the shipped scenario files (``static/scenarios/<name>.toml``).
 
@@ -253,12 +291,7 @@ def shipped_scenarios() -> tuple[str, ...]:
     ConfigError
         ``scenario`` when there are none: the installation lacks its data.
     """
-    names = tuple(sorted(p.stem for p in SCENARIO_DIR.glob("*.toml")))
-    if not names:
-        raise ConfigError("scenario", f"no shipped scenarios in {SCENARIO_DIR}: this "
-                          "installation lacks its data (static/scenarios); reinstall "
-                          "appendage-workbench")
-    return names
+    return shipped_names(SCENARIO_DIR, "scenario", "scenarios")
 
 
 def scenario_path(name_or_path: str | Path) -> Path:
@@ -269,16 +302,7 @@ def scenario_path(name_or_path: str | Path) -> Path:
     ConfigError
         ``scenario`` when it is neither, listing the shipped names.
     """
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    name = str(name_or_path)
-    shipped = shipped_scenarios()
-    stem = name[:-5] if name.endswith(".toml") else name
-    if "/" not in name and stem in shipped:
-        return SCENARIO_DIR / f"{stem}.toml"
-    raise ConfigError("scenario", f"no such file or shipped scenario: {name}"
-                      f"{did_you_mean(stem, shipped)}; shipped: {', '.join(shipped)}")
+    return shipped_file(name_or_path, SCENARIO_DIR, "scenario", "scenario")
 
 
 def _toml_value(value: Any) -> str:

@@ -139,3 +139,28 @@ def monte_carlo_figure(summary: dict[str, Any]) -> go.Figure:
             fig.add_trace(go.Scatter(x=r["x"], y=r["z"], mode="lines", showlegend=False,
                                      line=line, hovertext=hover))
     return fig
+
+
+class _Flown:
+    """A flight as :func:`~workbench.reports.plots.response_figure` reads a run: the model,
+    ``sim.t`` and the states and inputs by name."""
+
+    def __init__(self, result) -> None:
+        self.model, self.sim = result.model, result.flight
+
+    def state(self, name: str) -> np.ndarray:
+        return self.sim.x[:, self.model.state_index(name)]
+
+    def input(self, name: str) -> np.ndarray:
+        return self.sim.u[:, self.model.input_index(name)]
+
+
+def flight_signals_figure(result, signals: Sequence[str], *, title: str = "") -> go.Figure:
+    """The states and inputs ``signals`` (names) of a flight over its time, one subplot each
+    (angles in degrees), as :func:`~workbench.reports.plots.response_figure` draws a run."""
+    from .plots import response_figure
+
+    m = result.model
+    return response_figure([_Flown(result)], labels=[f"{m.name} ({m.preset})"],
+                           states=[n for n in signals if n in m.state_names],
+                           inputs=[n for n in signals if n in m.input_names], title=title)

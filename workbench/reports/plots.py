@@ -59,7 +59,7 @@ def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
     for kind, n in signals:
         model = next(r.model for r in results
                      if n in (r.model.state_names if kind == "state" else r.model.input_names))
-        titles.append(f"{n} ({_unit(model, kind, n)})")
+        titles.append(f"{n} ({signal_unit(model, kind, n)})")
     fig = make_subplots(rows=rows, cols=columns, subplot_titles=titles, shared_xaxes=True,
                         vertical_spacing=min(0.08, 0.5 / rows))
     for j, (r, lab) in enumerate(zip(results, labels)):
@@ -80,7 +80,7 @@ def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
     return fig
 
 
-def _unit(model, kind: str, name: str) -> str:
+def signal_unit(model, kind: str, name: str) -> str:
     """Display unit: angles in degrees, everything else SI."""
     if kind == "input":
         return "N" if name in ("F1", "F2", "U1") else "N·m"
