@@ -111,6 +111,13 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
                      '[grid]\n"initial.theta1" = [5.0, 10.0]\n')
     suite = tmp_path / "suite"
     suite.mkdir()
+    swings = tmp_path / "swings.toml"  # a lesson whose one step diverges
+    swings.write_text('title = "Row 5"\n[[steps]]\nheading = "over the top"\ntext = "x"\n'
+                      '[steps.settings]\nmodel = "birotor_appendage"\nduration = 20.0\n'
+                      '[steps.settings.initial]\ntheta1 = 5.0\n'
+                      '[steps.settings.reference]\nx = 1.0\nz = 1.0\n'
+                      '[steps.settings.weights]\nQ = [10, 1, 10, 0, 1, 1, 1, 0]\n'
+                      'R = [1, 1, 0.01]\n')
     (suite / "tiny.toml").write_text(TINY)
     monkeypatch.setitem(bench.GROUPS, "fake_ok", _fake_group({"fake": 1.0}))
     monkeypatch.setitem(bench.GROUPS, "fake_null", _fake_group({"fake": None}))
@@ -149,7 +156,7 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
                 return main(list(args))
         return call
 
-    from workbench.apps import cli, plan_cli, server
+    from workbench.apps import cli, lesson_cli, plan_cli, server
 
     def lost_cluster():
         from workbench.batch import jobs
@@ -184,14 +191,17 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
         ("plan", 2): lambda: main(["plan", "thesis", "--monte-carlo", "0"]),
         ("plan", 3): lambda: main(["plan", "thesis", "--time-limit", "1"]),
         ("serve", 2): lambda: main(["serve", "--port", "-1"]),
+        ("lesson", 0): lambda: main(["lesson", "--list"]),
+        ("lesson", 2): lambda: main(["lesson", "no_such_lesson"]),
+        ("lesson", 3): lambda: main(["lesson", str(swings), "--out", str(tmp_path / "h")]),
     }
     # 1 and 130 of every other command: main's one mapping of a crash and of Ctrl-C.
     commands = {"run": (cli, "_cmd_run"), "reproduce": (cli, "_cmd_reproduce"),
                 "bench": (cli, "_cmd_bench"), "regress": (cli, "_cmd_regress"),
                 "plan": (plan_cli, "_cmd_plan"), "serve": (server, "_cmd_serve"),
-                "sweep": (cli, "_cmd_sweep")}
+                "sweep": (cli, "_cmd_sweep"), "lesson": (lesson_cli, "_cmd_lesson")}
     args = {"run": ["tiny"], "reproduce": ["--list"], "bench": [], "regress": ["x"],
-            "plan": ["thesis"], "serve": [], "sweep": ["x", "--out", "y"]}
+            "plan": ["thesis"], "serve": [], "sweep": ["x", "--out", "y"], "lesson": ["--list"]}
     for command, (module, name) in commands.items():
         cases.setdefault((command, 1), raising(module, name, RuntimeError("a bug"), command,
                                                *args[command]))
