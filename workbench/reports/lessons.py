@@ -71,7 +71,8 @@ from typing import Any, Mapping
 
 import models
 import static
-from models import ConfigError, did_you_mean, reject_unknown, whole_number
+from models import ConfigError
+from models.errors import did_you_mean, reject_unknown, whole_number
 
 from ..engine import planning
 from ..engine.defaults import MPC_CONTROLLERS
