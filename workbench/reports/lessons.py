@@ -75,7 +75,7 @@ from models import ConfigError
 from models.errors import did_you_mean, reject_unknown, whole_number
 
 from ..engine import planning
-from ..engine.defaults import MPC_CONTROLLERS
+from ..engine.defaults import MPC_MODES
 from ..engine.scenario import (Scenario, partner_model, read_file, shipped_file, shipped_names,
                                transfer)
 
@@ -349,8 +349,8 @@ def apply_settings(scenario: Mapping[str, Any], compare: bool,
             raise ConfigError("model", f"{str(changes['model'])[:60]!r} is not one of "
                               f"{', '.join(models.NAMES)}")
         out = transfer(out, changes["model"])
-    old_family = out.get("controller", "lqr") in MPC_CONTROLLERS
-    new_family = changes.get("controller", out.get("controller", "lqr")) in MPC_CONTROLLERS
+    old_family = out.get("controller", "lqr") in MPC_MODES
+    new_family = changes.get("controller", out.get("controller", "lqr")) in MPC_MODES
     if old_family != new_family:
         weights = out.get("weights", {})
         for key in ("Q", "R"):
