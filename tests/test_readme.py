@@ -117,7 +117,7 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
                       '[steps.settings.initial]\ntheta1 = 5.0\n'
                       '[steps.settings.reference]\nx = 1.0\nz = 1.0\n'
                       '[steps.settings.weights]\nQ = [10, 1, 10, 0, 1, 1, 1, 0]\n'
-                      'R = [1, 1, 0.01]\n')
+                      'R = [1, 1, 0.01]\n[steps.look_at]\ntext = "theta2"\n')
     (suite / "tiny.toml").write_text(TINY)
     monkeypatch.setitem(bench.GROUPS, "fake_ok", _fake_group({"fake": 1.0}))
     monkeypatch.setitem(bench.GROUPS, "fake_null", _fake_group({"fake": None}))
