@@ -330,7 +330,14 @@ class MPC:
             self._K = None
         if not self.terminal:
             return None
-        return solve_discrete_are(Ad_h, Bd_h, np.diag(self.Qy), np.diag(self.Ru))
+        try:
+            return solve_discrete_are(Ad_h, Bd_h, np.diag(self.Qy), np.diag(self.Ru))
+        except (ValueError, np.linalg.LinAlgError):
+            # SciPy gives up on an ill-conditioned pencil (weights many decades apart).
+            raise ConfigError("mpc.output_weights", "the terminal cost's Riccati equation "
+                              "(DARE, (4.37)) has no accurate solution for these weights: "
+                              "bring the output and input weights closer together, or set "
+                              "[mpc] terminal = false") from None
 
     def _build_qp(self, P_N: np.ndarray | None, y_lo: np.ndarray, y_hi: np.ndarray,
                   x_ref, u_target) -> None:

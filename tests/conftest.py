@@ -84,7 +84,7 @@ _session_count = iter(range(100_000))
 @pytest.fixture(scope="module")
 def server():
     """A real viser server on 127.0.0.1 (free port); sessions put their elements on it."""
-    viser = pytest.importorskip("viser")
+    import viser
     srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     yield srv
     srv.stop()

@@ -151,7 +151,7 @@ def test_progress_has_a_rate_and_an_eta():
 # -- a real Dask cluster -------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # in the test extra: a missing one is a broken install, not a skip
     c = distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                                  # Its HTTP routes on a free loopback port (None: 8787, every
                         # interface, and a warning when another cluster has it).
@@ -200,7 +200,7 @@ def test_a_monte_carlo_batch_on_a_dask_cluster_matches_the_local_run(cluster):
 
 
 def test_a_cluster_that_goes_away_stops_the_sweep_and_keeps_its_rows(tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # in the test extra: a missing one is a broken install, not a skip
     doomed = distributed.LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1",
                                       # Its HTTP routes on a free loopback port (None: 8787, every
                         # interface, and a warning when another cluster has it).

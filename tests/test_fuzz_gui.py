@@ -35,7 +35,6 @@ from workbench.apps.gui.settings.vehicle import (DURATION, NC, NP, REFERENCE, TA
 from workbench.apps.gui.settings.view import SPEED
 from workbench.apps.gui.settings.weights import LOG_MAX, LOG_MIN, WEIGHT_LOG
 
-viser = pytest.importorskip("viser")
 
 from conftest import make_session as shared_session  # noqa: E402
 

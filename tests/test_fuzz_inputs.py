@@ -28,6 +28,7 @@ from controllers import simulate
 from models import ConfigError
 from workbench import Scenario, setup
 from workbench.engine import planning
+from workbench.engine.scenario import _TOP_KEYS as TOP_KEYS  # the file's top-level keys
 from workbench.engine.scenario import MAX_DURATION, MAX_HORIZON
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -265,9 +266,18 @@ def _edge_examples(f):
 @settings(max_examples=300, **FUZZ)
 @given(scenario_dicts())
 @_edge_examples
-def test_scenarios_fail_cleanly_or_set_up(fuzz, data):
+def test_random_scenarios_end_in_a_named_error_or_a_valid_run(fuzz, data):
+    """Any generated scenario ends in a ConfigError naming a field of the scenario file (its
+    first part a top-level key, a key the file has — a typo is named as typed — or
+    ``scenario`` itself) or in a run with a known status; :func:`outcome` checks each
+    branch's contract."""
     with fuzz.case():
         kind, value, _ = outcome(data)
+    if kind == "error":
+        root = value.field.split(".")[0].split("[")[0]
+        assert root in TOP_KEYS or root == "scenario" or root in data, value.field
+    else:
+        assert kind == "run" and value.status in ("ok", "diverged", "failed")
     event(f"error {value.field.split('.')[0]}" if kind == "error" else f"run {value.status}")
 
 

@@ -18,7 +18,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-viser = pytest.importorskip("viser")
 
 from workbench.apps import cli  # noqa: E402
 from workbench.engine import closed_loop as engine  # noqa: E402
@@ -311,25 +310,22 @@ def test_model_switch_rebuilds_sliders_by_state_name(session):
     assert not session.panels.limits.folder.visible  # no appendage
 
 
-def test_mpc_controller_runs_or_says_why(session):
+def test_ampc_runs_with_its_horizon_and_torque_rate_limit(session):
     session.panels.vehicle.duration.value = 3.0
     session.panels.vehicle.controller.value = "A-MPC"
     assert session.wait_idle(60)
-    if session.result.scenario.controller == "ampc":
-        assert session.result.status == "ok"
-        assert not session.panels.vehicle.np_.disabled
-        session.panels.vehicle.np_.value = 20
-        session.panels.limits.rate_on.value = True
-        assert session.wait_idle(60)
-        assert session.result.scenario.mpc["Np"] == 20
-        assert "tau_rate_max" in session.result.scenario.limits
-    else:  # MPC not installed: a message, the LQR result stays
-        assert "not available" in session.message or "mpc" in session.message.lower()
+    assert session.result.scenario.controller == "ampc", session.message
+    assert session.result.status == "ok"
+    assert not session.panels.vehicle.np_.disabled
+    session.panels.vehicle.np_.value = 20
+    session.panels.limits.rate_on.value = True
+    assert session.wait_idle(60)
+    assert session.result.scenario.mpc["Np"] == 20
+    assert "tau_rate_max" in session.result.scenario.limits
     assert not session.panels.progress.visible
 
 
 def test_planner_graph_start_goal_and_flight(session):
-    pytest.importorskip("workbench.engine.planning")
     session.planner_request("graph")
     assert session.wait_idle(30)
     ps = session.planner

@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-viser = pytest.importorskip("viser")
 
 import models  # noqa: E402
 from models import ConfigError  # noqa: E402

@@ -11,7 +11,6 @@ import time
 
 import pytest
 
-viser = pytest.importorskip("viser")
 
 import models  # noqa: E402
 from models import ConfigError  # noqa: E402

@@ -6,13 +6,11 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_lint_is_clean():
-    pytest.importorskip("ruff")  # in the test extra
     proc = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "."],
                           capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout[-3000:]

@@ -16,7 +16,6 @@ import time
 
 import pytest
 
-viser = pytest.importorskip("viser")
 
 from workbench.apps.bench.probe import Probe  # noqa: E402
 from workbench.apps.gui.settings import Settings  # noqa: E402

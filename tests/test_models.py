@@ -152,7 +152,7 @@ def test_hover_continuous_p2_matches_spec_5_5():
 
 def test_p2_equations_agree_with_an_independent_lagrange_derivation():
     """Derive P2 from its energies (thesis-notes §5.2) with sympy and compare accelerations."""
-    sp = pytest.importorskip("sympy")
+    import sympy as sp
     t = sp.symbols("t")
     M, m_, I, L, h, l, g = 1.5, 0.75, 0.0425, 0.5, 0.3, 0.15, 9.81
     qs = [sp.Function(n)(t) for n in ("x", "z", "th1", "th2")]

@@ -100,7 +100,7 @@ def run_scenario(data: dict[str, Any], *, cancel: Any = None,
     try:
         result = run(Scenario.from_dict(data), cancel=cancel, progress=progress)
     except ConfigError as exc:
-        return _error_result(f"{exc.field}: {exc.message}", start)
+        return _error_result(str(exc), start)
     except Exception as exc:  # a bug or numerical breakdown: a row that says so, not a crash
         return _error_result(f"internal: {type(exc).__name__}: {exc}", start)
     d = result.to_dict()

@@ -272,13 +272,13 @@ class Study:
                     Scenario.from_dict(data)
                 except ConfigError as exc:
                     raise ConfigError(f'grid."{key}"', f"value {grid_value_text(value)} is "
-                                      f"refused: {exc.field}: {exc.message}") from None
+                                      f"refused: {exc}") from None
         for point in self.points():
             try:
                 self.scenario(point)
             except ConfigError as exc:
                 raise ConfigError("grid", f"point {self._describe(point)} is refused: "
-                                  f"{exc.field}: {exc.message}") from None
+                                  f"{exc}") from None
             if self.partner:
                 try:
                     self.partner_key(point)

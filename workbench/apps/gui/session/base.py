@@ -27,7 +27,7 @@ SETTINGS_KEY = "workbench.settings"
 def describe_error(exc: BaseException) -> str:
     """One line for the browser: the field and what is allowed, or what failed."""
     if isinstance(exc, ConfigError):
-        return f"{exc.field}: {exc.message}"
+        return str(exc)
     if isinstance(exc, ImportError):
         return f"not available yet: {exc}"
     return f"internal error: {type(exc).__name__}: {exc}"

@@ -75,7 +75,7 @@ class FilesPart(SessionBase):
             filename, text = results.decode(name, content)
         except ConfigError as exc:
             with self.lock:
-                self.show_message(f"import: {exc.field}: {exc.message}", level="error")
+                self.show_message(f"import: {exc}", level="error")
             return False
         return self.import_text(text, filename=filename)
 
@@ -92,7 +92,7 @@ class FilesPart(SessionBase):
                 record = StudyRecord.from_dict(data["study_result"])
         except ConfigError as exc:
             with self.lock:
-                self.show_message(f"import: {exc.field}: {exc.message}", level="error")
+                self.show_message(f"import: {exc}", level="error")
             return False
         self.restore(settings, result=result, partner=partner, study=record)
         self.show_message(f"imported {filename}")
