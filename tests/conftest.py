@@ -14,6 +14,43 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+# -- tests by kind -------------------------------------------------------------------------------
+KINDS = {
+    # A file's kind; a file not named here holds unit tests. Inside a unit file, a test that
+    # flies long closed loops carries @pytest.mark.slow itself.
+    "browser": ("test_browser.py", "test_remote.py"),  # real Chromium (and nginx)
+    "install": ("test_install.py",),  # wheels and fresh virtual environments
+    "slow": ("test_batch.py", "test_cli.py", "test_fuzz_gui.py", "test_gui.py",
+             "test_gui_defaults.py", "test_gui_planner3d.py", "test_gui_study.py",
+             "test_imports.py", "test_library.py", "test_load.py", "test_mpc_quality.py",
+             "test_planner_flight.py", "test_readme.py", "test_regress.py", "test_runner.py",
+             "test_sweep.py"),  # subprocesses, servers, process pools, many closed loops
+}
+"""Test kinds (markers ``unit``, ``slow``, ``browser``, ``install``; pyproject.toml registers
+them): ``pytest -m unit`` runs the fast unit tests alone, CI runs every kind."""
+_KIND_OF = {name: kind for kind, names in KINDS.items() for name in names}
+
+
+def file_kind(path: Path) -> str:
+    return _KIND_OF.get(Path(path).name, "unit")
+
+
+def pytest_ignore_collect(collection_path, config):
+    """``-m unit`` does not even import the files that hold no unit test."""
+    if (config.getoption("markexpr", "") == "unit" and collection_path.suffix == ".py"
+            and collection_path.name.startswith("test_") and file_kind(collection_path) != "unit"):
+        return True
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        kind = file_kind(item.path)
+        if kind == "unit" and item.get_closest_marker("slow"):
+            kind = "slow"
+        item.add_marker(kind)
+
+
 CASE_SECONDS = 10.0
 """Wall-clock bound of one fuzz case: a hang detector, not a speed test."""
 HANG_SECONDS = 30.0

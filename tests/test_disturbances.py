@@ -657,6 +657,7 @@ def test_a_quiet_schedule_leaves_the_continuous_run_on_lsoda_bit_for_bit():
     assert np.array_equal(simulate(Plant(m, disturbance=late), law, x0, 2.0).x, plain.x)
 
 
+@pytest.mark.slow
 def test_joint_stops_keep_working_under_a_disturbance():
     """P2 with its joint stop (θ2 ∈ [30°, 150°]) under LQR: a 10 N push along x for 0.5 s and
     an impulse swing the appendage onto both stops; the angle never leaves the range and rests

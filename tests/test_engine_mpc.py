@@ -21,6 +21,7 @@ def test_mpc_scenario_records_the_solver_and_respects_rate_limits():
     assert np.abs(np.diff(tau)).max() <= 4.0 * 0.05 + 1e-3
 
 
+@pytest.mark.slow
 def test_ampc_reaches_a_unit_step_from_30_degrees():
     r = run(Scenario.from_dict({"model": "birotor_appendage", "controller": "ampc",
                                 "duration": 10.0, "initial": {"theta1": 30.0},

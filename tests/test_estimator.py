@@ -119,6 +119,7 @@ RUN_S = 20.0
 """Long enough for the statistics: 400 samples, of which the first 20 (1 s) are left out."""
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["birotor_appendage", "quadrotor"])
 @pytest.mark.parametrize("kind", ["kalman", "ekf"])
 def test_filters_reduce_the_estimate_error_well_below_the_measurement_noise(name, kind):
@@ -158,6 +159,7 @@ def test_unmeasured_rates_are_estimated_better_than_by_differencing(kind):
     assert np.all(err[4:] < 0.4 * differencing), err[4:] / differencing
 
 
+@pytest.mark.slow
 def test_lqr_on_the_estimate_chatters_less_than_on_the_raw_measurement():
     m, ctrl, x0 = _loop("birotor_appendage")
     tv = {}

@@ -63,6 +63,7 @@ def test_infeasible_input_bounds_fall_back_to_lqr_and_say_why():
     assert min(tau[1:]) >= 0.5 - 1e-9 and max(tau) <= 5.0 + 1e-9
 
 
+@pytest.mark.slow
 def test_hard_state_bound_violated_at_start_is_softened_and_reported():
     # x(0) = 30.5 m beyond the hard bound x ≤ 30 m (Table 6.4; soft = "none"): infeasible as
     # posed, so each such step is solved again with the bound softened (thesis-notes §14.4).
@@ -89,6 +90,7 @@ R = [1, 1, 0.01]
 """
 
 
+@pytest.mark.slow
 def test_diverging_plant_stops_the_run_with_status_and_reason(tmp_path):
     code, r, err = cli_json(tmp_path, DIVERGING)
     assert code == 3, err  # the CLI's exit status for a run that did not end "ok"
@@ -116,6 +118,7 @@ def test_initial_state_at_a_singularity_fails_at_once():
 
 
 # -- (c) OSQP's iteration limit ----------------------------------------------------------------
+@pytest.mark.slow
 def test_iteration_limit_is_reported_and_the_previous_plan_used(tmp_path):
     code, r, err = cli_json(tmp_path, 'model = "birotor_appendage"\ncontroller = "mpc"\n'
                             "duration = 2.0\n[mpc]\nmax_iter = 3\n")

@@ -263,6 +263,7 @@ def _edge_examples(f):
     return f
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **FUZZ)
 @given(scenario_dicts())
 @_edge_examples
@@ -281,6 +282,7 @@ def test_random_scenarios_end_in_a_named_error_or_a_valid_run(fuzz, data):
     event(f"error {value.field.split('.')[0]}" if kind == "error" else f"run {value.status}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(EDGE))
 def test_edge_case(fuzz, case):
     data, expected = EDGE[case]
@@ -375,6 +377,7 @@ def scenario_texts(draw):
         False
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **FUZZ)
 @given(scenario_texts())
 @example(("x = " + "[" * 100_000 + "]" * 100_000, False))
@@ -469,6 +472,7 @@ MAP_EDGE = {
 }
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **FUZZ)
 @given(map_dicts)
 def test_maps_fail_cleanly_or_load(fuzz, data):

@@ -190,6 +190,7 @@ def _sections(page):
     return re.findall(r"<section id='step-(\d+)'>(.*?)</section>", page, flags=re.S)
 
 
+@pytest.mark.slow
 def test_the_handout_is_one_self_contained_page_with_every_step(tmp_path):
     path = _write(tmp_path, HANDOUT, "short")
     out = tmp_path / "handout"
@@ -215,6 +216,7 @@ def test_the_handout_is_one_self_contained_page_with_every_step(tmp_path):
     assert [line.split(":")[0] for line in progress] == ["step 1/3", "step 2/3", "step 3/3"]
 
 
+@pytest.mark.slow
 def test_a_step_that_does_not_end_ok_is_exit_3_and_said_in_the_handout(tmp_path, capsys):
     text = HEAD + _step('duration = 5.0\ninitial = { theta1 = 45 }\n'
                         'reference = { x = 1, z = 1 }\n')

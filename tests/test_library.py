@@ -248,3 +248,24 @@ def test_a_users_own_package_of_our_name_is_named_at_once(tmp_path, mine):
     fine = subprocess.run([sys.executable, "-m", "workbench", "--help"], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=120)
     assert fine.returncode == 0, fine.stderr
+
+
+def test_the_fast_unit_tests_run_alone():
+    """``pytest -m unit`` (README) collects unit tests only: nothing of a browser, install or
+    slow file, no test marked slow — and the kinds cover every collected test."""
+    from conftest import KINDS
+
+    def collected(*args: str) -> list[str]:
+        proc = subprocess.run([sys.executable, "-m", "pytest", "--co", "-q", "-p",
+                               "no:cacheprovider", *args], capture_output=True, text=True,
+                              timeout=300, cwd=ROOT)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+        return [line for line in proc.stdout.splitlines() if "::" in line]
+
+    unit = collected("-m", "unit")
+    heavy = {name for kind in ("browser", "install", "slow") for name in KINDS[kind]}
+    assert unit and not {t.split("::")[0].rpartition("/")[2] for t in unit} & heavy
+    assert "tests/test_mpc.py::test_ampc_reaches_target_from_30_degrees" not in unit  # marked
+    every = collected()
+    kinds = collected("-m", "unit or slow or browser or install")
+    assert sorted(every) == sorted(kinds) and len(every) > len(unit)

@@ -24,6 +24,7 @@ def random_point(m):
     return x, u
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", models.NAMES)
 def test_generated_code_is_up_to_date(name):
     path = Path(codegen.__file__).with_name("_generated") / f"{name}.py"
@@ -150,6 +151,7 @@ def test_hover_continuous_p2_matches_spec_5_5():
     assert np.max(np.abs(np.linalg.eigvals(A).imag)) == pytest.approx(12.249, abs=1e-3)
 
 
+@pytest.mark.slow
 def test_p2_equations_agree_with_an_independent_lagrange_derivation():
     """Derive P2 from its energies (thesis-notes §5.2) with sympy and compare accelerations."""
     import sympy as sp

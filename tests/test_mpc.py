@@ -287,6 +287,7 @@ def test_input_and_rate_bounds_hold_in_closed_loop(p2):
 
 
 # -- (3) soft output bounds --------------------------------------------------------------------
+@pytest.mark.slow
 def test_soft_bounds_violated_only_when_unavoidable(p2):
     bound = math.radians(3)
     lo, hi = bounds_with(p2, theta1=(-bound, bound))
@@ -319,6 +320,7 @@ def test_soft_bounds_violated_only_when_unavoidable(p2):
 
 
 # -- (4) A-MPC from a tilted start on the nonlinear plant ---------------------------------------
+@pytest.mark.slow
 def test_ampc_reaches_target_from_30_degrees(p2):
     c = thesis_mpc(p2, mode="ampc", x_ref={"x": 1.0})
     x0 = p2.hover()[0].copy()
@@ -338,6 +340,7 @@ def test_ampc_reaches_target_from_30_degrees(p2):
         assert key in s
 
 
+@pytest.mark.slow
 def test_ampc_ltv_runs(p2):
     c = thesis_mpc(p2, mode="ampc_ltv", x_ref={"x": 1.0}, Np=15, Nc=4)
     x0 = p2.hover()[0].copy()
@@ -347,6 +350,7 @@ def test_ampc_ltv_runs(p2):
 
 
 # -- (5) infeasible hard constraints: fallbacks -------------------------------------------------
+@pytest.mark.slow
 def test_infeasible_hard_bounds_fall_back_and_are_counted(p2):
     x0 = p2.hover()[0].copy()
     x0[2] = math.radians(30)

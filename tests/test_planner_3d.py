@@ -233,6 +233,7 @@ def test_no_redundant_nodes_and_no_singletons(covers):
             assert any(r > 0 for r in ratios) or i == cover.init_index, (name, seed, i)
 
 
+@pytest.mark.slow
 def test_expansion_equals_stepwise_in_3d(maps):
     rng = np.random.default_rng(7)
     for m in maps.values():
@@ -364,6 +365,7 @@ def flight(request):
     return request.param, planning.fly(request.param, seed=0, time_limit=90).to_dict()
 
 
+@pytest.mark.slow
 def test_flight_reaches_the_goal(flight):
     name, d = flight
     assert d["model"] == "quadrotor_appendage" and d["dimension"] == 3
@@ -373,6 +375,7 @@ def test_flight_reaches_the_goal(flight):
     assert np.linalg.norm(end - np.array(d["map"]["goal"])) < 0.05
 
 
+@pytest.mark.slow
 def test_flight_never_enters_an_obstacle(flight):
     name, d = flight
     omap = d["map"]
@@ -404,12 +407,14 @@ def test_positions_are_the_model_states_with_z_up(flight):
     assert {"t", "phi", "theta", "psi", "phi_a", "theta_a"} <= set(tr)
 
 
+@pytest.mark.slow
 def test_the_conventional_quadrotor_flies_too():
     d = planning.fly("warehouse", seed=0, model="quadrotor", time_limit=90).to_dict()
     assert d["model"] == "quadrotor" and d["status"] == "reached", d["reason"]
     assert d["violations"]["count"] == 0 and "phi_a" not in d["trajectory"]
 
 
+@pytest.mark.slow
 def test_monte_carlo_in_3d_runs_through_a_replaceable_executor():
     with ThreadPoolExecutor(max_workers=2) as pool:
         s = planning.monte_carlo("warehouse", runs=1, initial_angles_deg=(0.0, 30.0),
@@ -434,6 +439,7 @@ def _cli(*args, timeout=300):
                                "PYTHONPATH": str(ROOT)})
 
 
+@pytest.mark.slow
 def test_plan_cli_3d_json_contract_and_files(tmp_path):
     p = _cli("warehouse", "--model", "quadrotor", "--seed", "0", "--json", "--out",
              str(tmp_path))
@@ -450,6 +456,7 @@ def test_plan_cli_3d_json_contract_and_files(tmp_path):
 
 @pytest.mark.parametrize(("map_name", "model"), [("wall_window", "birotor_appendage"),
                                                   ("thesis", "quadrotor_appendage")])
+@pytest.mark.slow
 def test_a_model_of_the_other_dimension_is_one_line_naming_model(map_name, model):
     p = _cli(map_name, "--model", model, timeout=120)
     assert p.returncode == 2

@@ -219,6 +219,7 @@ def test_deterministic_per_seed(maps):
         assert not np.array_equal(a.samples[:10], c.samples[:10])
 
 
+@pytest.mark.slow
 def test_analytic_expansion_equals_stepwise(maps):
     rng = np.random.default_rng(123)
     for m in maps.values():
@@ -253,6 +254,7 @@ def test_grow_node_and_find_node(maps, covers):
     assert cover.find_node((5.0, 7.0)) is None
 
 
+@pytest.mark.slow
 def test_with_grown_node_extends_cover(covers):
     cover = covers[("cluttered", 0)]
     pt = _uncovered_free_point(cover)
@@ -398,6 +400,7 @@ def _uncovered_free_point(cover):
     return tuple(pts[np.flatnonzero(ok)[0]])
 
 
+@pytest.mark.slow
 def test_uncovered_goal(covers):
     cover = covers[("cluttered", 0)]
     pt = _uncovered_free_point(cover)

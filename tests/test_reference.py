@@ -153,6 +153,7 @@ def test_lqr_tracks_a_ramp_with_a_smaller_lag_with_the_derived_rate(sample_time)
     assert abs(lag[True]) < 0.05 and lag[False] > 0.5, lag
 
 
+@pytest.mark.slow
 def test_the_joint_stop_path_passes_the_time_to_the_law():
     m = models.get("birotor_appendage", joint_stop=True)
     r = Reference.build(m, RAMP)
@@ -211,6 +212,7 @@ class Tracking:
         return self.mpc.stats()
 
 
+@pytest.mark.slow
 def test_mpc_tracks_a_ramp_better_with_preview_than_held():
     m = models.get("birotor_appendage")
     r = Reference.build(m, {"x": {"t": [0, 1, 5], "value": [0, 0, 2]}})

@@ -24,6 +24,7 @@ def _starts_with_interpreter(node) -> bool:
             and ast.unparse(node.elts[0]) == "sys.executable")
 
 
+@pytest.mark.slow
 def test_no_code_is_evaluated_from_data():
     found = []
     for path in _sources():

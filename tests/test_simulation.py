@@ -26,6 +26,7 @@ def test_held_input_rk4_matches_a_tight_reference():
     assert np.abs(ours - ref).max() < 1e-6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["birotor_appendage", "quadrotor_appendage"])
 def test_continuous_lqr_loop_matches_a_tight_reference(name):
     scn = Scenario.from_dict({"model": name, "duration": 5.0,
@@ -78,6 +79,7 @@ def test_divergence_ends_the_run_with_a_reason():
     assert np.all(np.isfinite(r.sim.x))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kinematic", [False, True])
 def test_joint_stop_keeps_the_appendage_in_range(kinematic):
     r = run(Scenario.from_dict({
