@@ -41,11 +41,13 @@ import math
 from typing import Mapping, Protocol
 
 import numpy as np
+from scipy.linalg import expm
+from scipy.linalg.lapack import dposv
 
 from models import ConfigError, Model, zoh
 from models.errors import did_you_mean
 
-from .prediction import rk4_rollout, zoh_affine
+from .prediction import rk4_step
 from .sensor import Sensor, stds_by_name
 
 KINDS = ("none", "kalman", "ekf")
@@ -238,6 +240,11 @@ class ExtendedKalman(_Filter):
         self._P0 = np.diag(p0)
         self._eye = np.eye(self.n)
         self._R_diag = np.diag(self.R)
+        self._process_var = self.acceleration_std ** 2
+        self._full = sensor.full
+        # [[A·Ts, G·Ts], [0, 0]]: A is written in at every predict, G·Ts stays.
+        self._block = np.zeros((self.n + self.half, self.n + self.half))
+        self._block[self.half:self.n, self.n:] = np.eye(self.half) * self.sample_time
         self.reset()
 
     def reset(self) -> None:
@@ -253,25 +260,44 @@ class ExtendedKalman(_Filter):
             self.estimate = self._first(y)
             self.covariance = self._P0.copy()
             return self.estimate.copy()
-        P, idx = self.covariance, self.idx
-        PCt = P[:, idx]  # P Cᵀ, C a row selection
-        S = PCt[idx] + self.R
-        K = np.linalg.solve(S, PCt.T).T  # numpy's: scipy's checks cost 0.2 ms at this size
-        self.estimate = self.estimate + K @ (y - self.estimate[idx])
-        IKC = self._eye.copy()
-        IKC[:, idx] -= K
+        P = self.covariance
+        if self._full:  # C = I: no selection (fancy indexing costs more than the algebra)
+            PCt, S, innovation = P, P + self.R, y - self.estimate
+        else:
+            idx = self.idx
+            PCt = P[:, idx]  # P Cᵀ, C a row selection
+            S = PCt[idx] + self.R
+            innovation = y - self.estimate[idx]
+        # S ≻ 0: one Cholesky solve (LAPACK dposv; numpy's and scipy's wrappers cost more
+        # than the solve at this size). S K̃ = C P gives K = K̃ᵀ (S and P symmetric).
+        _, Kt, info = dposv(S, PCt.T)
+        if info != 0:
+            raise np.linalg.LinAlgError("EKF: the innovation covariance is not positive "
+                                        "definite (the covariance lost its definiteness)")
+        K = Kt.T
+        self.estimate = self.estimate + K @ innovation
+        if self._full:
+            IKC = self._eye - K
+        else:
+            IKC = self._eye.copy()
+            IKC[:, idx] -= K
         P = IKC @ P @ IKC.T + (K * self._R_diag) @ K.T
         self.covariance = 0.5 * (P + P.T)
         return self.estimate.copy()
 
     def predict(self, u: np.ndarray) -> None:
-        u_d = np.asarray(u, float) + self._trim_offset
-        x = self.estimate
-        _, A, _ = self.design.f_and_jacobians(x.tolist(), u_d.tolist())
-        F, Gd, _ = zoh_affine(np.asarray(A), self.G, np.zeros(self.n), self.sample_time)
-        self.estimate = rk4_rollout(self.design, x, u_d[None], self.sample_time)[0]
-        P = F @ self.covariance @ F.T + (Gd * self.acceleration_std ** 2) @ Gd.T
-        self.covariance = 0.5 * (P + P.T)
+        u_d = (np.asarray(u, float) + self._trim_offset).tolist()
+        x = self.estimate.tolist()
+        f0, A, _ = self.design.f_and_jacobians(x, u_d)
+        n, h = self.n, self.sample_time
+        block = self._block
+        block[:n, :n] = A
+        block[:n, :n] *= h
+        phi = expm(block)  # ZOH of A and of the held acceleration (see the class doc)
+        F, Gd = phi[:n, :n], phi[:n, n:]
+        self.estimate = np.array(rk4_step(self.design.f_list, x, u_d, h, f0.tolist()))
+        # Symmetric up to rounding; the update symmetrizes what it returns.
+        self.covariance = F @ self.covariance @ F.T + (Gd * self._process_var) @ Gd.T
 
 
 def make_estimator(kind: str, model: Model, sensor: Sensor, Ts: float, *,

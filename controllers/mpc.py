@@ -39,6 +39,7 @@ from .lqr import care_gain
 from .modes import MPC_MODES, PREDICTIONS, DesignAtTrim, StageModel, structural_masks
 from .prediction import zoh_affine
 from .qp import HorizonQP, Layout
+from .reference import Reference
 from .solver_record import SolverRecord
 from .tuning import mpc_tuning
 from .weights import spans
@@ -177,6 +178,16 @@ class MPC:
         OSQP settings overriding :data:`OSQP_SETTINGS`.
     sqp_max_iter, sqp_tol : int, float
         NMPC only: QPs per step at most, and the input change (SI) below which it stops.
+    reference : Reference, optional
+        A reference that moves (:class:`controllers.reference.Reference`), tracked from the
+        top of every :meth:`step`: with ``preview`` the horizon's stage targets are
+        r(t + Ts), …, r(t + Np·Ts) (``Reference.window``), else r(t) held over the horizon
+        (``Reference.held``); only the QP's linear cost changes (no refactorization), and the
+        LQR fallback's set point is r(t). A reference that does not move (or None) leaves
+        ``x_ref`` in charge: those runs are exactly those without the argument.
+        :meth:`set_reference` ends the tracking.
+    preview : bool
+        See ``reference`` (scenario ``[mpc] preview``, default True).
     """
 
     def __init__(self, model: Model, *, Np: int, Nc: int,
@@ -193,7 +204,8 @@ class MPC:
                  mode: str = "mpc", Ts: float = TS, u_e: Sequence[float] | None = None,
                  soften_on_infeasible: bool = True,
                  solver_settings: Mapping[str, Any] | None = None,
-                 sqp_max_iter: int = SQP_MAX_ITER, sqp_tol: float = SQP_TOL) -> None:
+                 sqp_max_iter: int = SQP_MAX_ITER, sqp_tol: float = SQP_TOL,
+                 reference: Reference | None = None, preview: bool = True) -> None:
         self.model = model
         self.design = model.design
         self.n, self.k = model.n_states, model.n_inputs
@@ -207,6 +219,7 @@ class MPC:
         P_N = self._set_hover_model()
         self._build_qp(P_N, y_lo, y_hi, x_ref, u_target)
         self._set_solver_settings(solver_settings)
+        self._set_tracking(reference, preview)
         self.reset()
 
     # -- construction, step by step ----------------------------------------------------------
@@ -361,6 +374,21 @@ class MPC:
         self._prediction = predict(self._design_at_trim, qp, sqp_max_iter=self.sqp_max_iter,
                                    sqp_tol=self.sqp_tol)
 
+    def _set_tracking(self, reference: Reference | None, preview: bool) -> None:
+        """The moving reference the steps track, and whether the horizon previews it."""
+        if not isinstance(preview, (bool, np.bool_)):
+            raise ConfigError("mpc.preview", f"must be true or false, got {preview!r:.40}")
+        if reference is not None and not isinstance(reference, Reference):
+            raise ConfigError("reference", f"must be a Reference, got {type(reference).__name__}")
+        if reference is not None and reference.state_names != self.model.state_names:
+            raise ConfigError("reference", f"is for the states {reference.state_names}, not "
+                              f"{self.model.name}'s")
+        self.preview = bool(preview)
+        self.tracking = None
+        if reference is not None:
+            self.qp.set_reference(reference.value)  # r(0): the set point before a first step
+            self.tracking = reference if reference.moving else None
+
     def _set_solver_settings(self, solver_settings: Mapping[str, Any] | None) -> None:
         """OSQP settings for warm-started and cold solves (the cold ones never looser)."""
         settings = dict(OSQP_SETTINGS)
@@ -411,7 +439,9 @@ class MPC:
 
     # -- run-time updates ------------------------------------------------------------------
     def set_reference(self, x_ref: Sequence[float] | Mapping[str, float]) -> None:
-        """New set point (n,) or {state: value} (others at hover), SI; cheap."""
+        """New set point (n,) or {state: value} (others at hover), SI; cheap. Ends the
+        tracking of a moving reference (``tracking``)."""
+        self.tracking = None
         self.x_ref = self._reference(x_ref)
         self.qp.set_reference(self.x_ref)
 
@@ -469,6 +499,8 @@ class MPC:
         self._y: np.ndarray | None = None
         self._age = 0
         self.last_plan: Plan | None = None
+        if self.tracking is not None:  # a rerun starts from r(0) again
+            self.qp.set_reference(self.tracking.value)
         self.x_ref = self.qp.x_ref.copy()
         self._record = SolverRecord(self._bounded_names)
         # A fresh OSQP: its adapted ρ and iterates would make a rerun differ.
@@ -494,6 +526,11 @@ class MPC:
         prediction is done (the last solve is the plan)."""
         t0 = time.perf_counter()
         x = np.asarray(x, float)
+        if self.tracking is not None:
+            r = self.tracking
+            self.qp.set_reference(r.window(t, self.sample_time, self.Np) if self.preview
+                                  else r.held(t, self.Np))
+            self.x_ref = r.at(t)  # the LQR fallback's set point
         predict = self._prediction
         cold = self._z is None
         t_model = t_update = t_solve = 0.0

@@ -12,6 +12,7 @@ nonlinear model with its exact derivatives.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -134,3 +135,28 @@ def rk4_rollout(model: Model, x0: np.ndarray, U: np.ndarray, Ts: float) -> np.nd
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         out[i] = x
     return out
+
+
+def rk4_step(f: Callable[[list, list], list], x: list, u: list, h: float,
+             k1: list | None = None) -> list:
+    """One classical RK4 step of ẋ = f(x, u) with u held, on plain float lists: the map of
+    :func:`rk4_rollout` (the same operations in the same order), for one step where numpy's
+    per-call cost would dominate (16 states). ``k1`` = f(x, u) when the caller has it.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x, u) -> ẋ`` on lists, e.g. ``Model.f_list``.
+    x : list (n,), u : list (k,)
+        State and input, SI.
+    h : float
+        Step, s.
+    k1 : list (n,), optional
+        f(x, u), if already evaluated (the EKF has it from ``f_and_jacobians``).
+    """
+    k1 = f(x, u) if k1 is None else k1
+    k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)], u)
+    k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)], u)
+    k4 = f([a + h * b for a, b in zip(x, k3)], u)
+    return [a + (h / 6.0) * (b + 2.0 * c + 2.0 * d + e)
+            for a, b, c, d, e in zip(x, k1, k2, k3, k4)]

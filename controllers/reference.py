@@ -59,6 +59,9 @@ class Reference:
     ----------
     moving : bool
         False when r(t) is the same at every t (then :attr:`value` is it).
+    moving_states : tuple of int
+        Indices of the states whose reference follows a table or a derived slope (empty
+        when ``moving`` is False), in state order.
     value : (n,) array
         r(0).
     """
@@ -87,6 +90,8 @@ class Reference:
                 if i < half and i + half not in given:
                     self._slopes.append((i + half, t, np.diff(v) / np.diff(t)))
         self.moving = bool(self._tables)
+        self.moving_states = tuple(sorted({i for i, _, _ in self._tables}
+                                          | {i for i, _, _ in self._slopes}))
         self.value = self.at(0.0)
 
     @classmethod

@@ -7,8 +7,10 @@ from the discrete Riccati equation at that sample time —
 ``LQR(lqr_gain(A, B, Q, R, Ts=SENSOR_SAMPLE_TIME), x_ref, u_e, sample_time=SENSOR_SAMPLE_TIME)``.
 The continuous gains held over 0.05 s do not fly: with the engine's default weights the
 quadrotors and the appendage bi-rotor diverge from a 10° tilt (the appendage-torque loop has a
-pole near −239 rad/s), where the discrete gains fly (``consistent`` preset). The engine applies
-the rule; :func:`controllers.simulate` refuses a continuous law with an estimator.
+pole near −239 rad/s), where the discrete gains fly (``consistent`` preset). Under ``thesis`` the
+appendage vehicles' first-approach weights do not fly even on the discrete gain, and the engine
+then flies the browser's weights (thesis-notes R15). The engine applies the rule;
+:func:`controllers.simulate` refuses a continuous law with an estimator.
 
 >>> import models
 >>> from controllers.sensor import Sensor

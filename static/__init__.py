@@ -1,4 +1,5 @@
-"""The data the workbench ships: ``maps/`` (JSON), ``scenarios/`` and ``experiments/`` (TOML).
+"""The data the workbench ships: ``maps/`` (JSON), ``scenarios/``, ``experiments/`` and
+``studies/`` (TOML), ``trajectories/`` (CSV).
 
 A package only so that the files travel with the code: a wheel installs them next to
 ``workbench``, and :func:`folder` finds them through the import system (importlib.resources)
@@ -10,7 +11,7 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-FOLDERS = ("maps", "scenarios", "experiments")
+FOLDERS = ("maps", "scenarios", "experiments", "studies", "trajectories")
 
 
 def folder(name: str) -> Path:

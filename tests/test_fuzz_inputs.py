@@ -70,6 +70,47 @@ limit_values = st.one_of(NUMBER, st.lists(NUMBER, max_size=3),
                          st.sampled_from([0.5, 5.0, 20.0]))
 
 
+TRAJECTORIES = ["ramp", "figure8", "waypoints", "figure9", "no/such.csv", ""]
+
+
+def tables():
+    """``{t = [...], value = [...]}``: mostly increasing times of the values' length."""
+    good = st.integers(1, 4).flatmap(lambda k: st.fixed_dictionaries({
+        "t": st.just([0.5 * i for i in range(k)]),
+        "value": st.lists(st.sampled_from([0.0, 0.5, 1.0, -2.0]), min_size=k, max_size=k)}))
+    bad = st.one_of(
+        st.fixed_dictionaries({"t": st.lists(NUMBER, max_size=3),
+                               "value": st.lists(NUMBER, max_size=3)}),
+        st.fixed_dictionaries({"t": st.just([0.0, 1.0, 1.0]), "value": st.just([0, 1, 2])}),
+        st.fixed_dictionaries({"t": st.just([0.0, 1.0])}),
+        st.dictionaries(st.sampled_from(["t", "value", "values"]), NUMBER, max_size=2))
+    return sometimes_bad(good, bad)
+
+
+def events(spec):
+    """One ``[[disturbances]]`` table, on the model's axes mostly, any field sometimes bad."""
+    axes = spec.disturbance_axes if spec else ("x",)
+    good = st.one_of(
+        st.fixed_dictionaries({"kind": st.just("impulse"), "axis": st.sampled_from(axes),
+                               "start": st.sampled_from([0.0, 0.05, 0.1]),
+                               "magnitude": st.sampled_from([0.01, -0.1, 0.5])}),
+        st.fixed_dictionaries({"kind": st.sampled_from(["step", "gust"]),
+                               "axis": st.sampled_from(axes),
+                               "start": st.sampled_from([0.0, 0.05, 1e3]),
+                               "duration": st.sampled_from([0.05, 0.2, 3600.0]),
+                               "magnitude": st.sampled_from([0.5, -2.0, 10.0])}),
+        st.fixed_dictionaries({"kind": st.just("turbulence"), "axis": st.sampled_from(axes),
+                               "start": st.just(0.0), "duration": st.sampled_from([0.1, 1.0]),
+                               "magnitude": st.sampled_from([0.0, 0.3, 2.0]),
+                               "correlation_time": st.sampled_from([0.02, 0.3, 5.0])},
+                              optional={"seed": st.integers(0, 5)}))
+    bad = st.dictionaries(st.sampled_from(["kind", "axis", "start", "duration", "magnitude",
+                                           "correlation_time", "seed", "strength"]),
+                          st.one_of(NUMBER, st.sampled_from(["gust", "roll", "x", "breeze"])),
+                          max_size=6)
+    return sometimes_bad(good, st.one_of(bad, NUMBER))
+
+
 @st.composite
 def scenario_dicts(draw):
     model = draw(sometimes_bad(st.sampled_from(models.NAMES),
@@ -97,8 +138,10 @@ def scenario_dicts(draw):
             "bryson": sometimes_bad(st.booleans(), NUMBER),
             "scaling": sometimes_bad(st.sampled_from(["none", "spans"]), st.just("log"))}),
         "initial": st.dictionaries(name, sometimes_bad(ANGLES, NUMBER), max_size=3),
-        "reference": st.dictionaries(name, sometimes_bad(st.sampled_from([-1.0, 1.0, 5.0]),
-                                                         NUMBER), max_size=3),
+        "reference": st.dictionaries(
+            sometimes_bad(name, st.just("trajectory")),
+            sometimes_bad(st.one_of(st.sampled_from([-1.0, 1.0, 5.0]), tables()),
+                          st.one_of(NUMBER, st.sampled_from(TRAJECTORIES))), max_size=3),
         "limits": st.dictionaries(
             st.sampled_from(["tau_max", "tau_rate_max", "tau_ax", "wings"]
                             + [f"{i}{side}" for i in inputs for side in ("", "_min", "_max")]),
@@ -108,7 +151,7 @@ def scenario_dicts(draw):
                                   max_size=2),
         "mpc": st.dictionaries(
             st.sampled_from(["Np", "Nc", "soft", "scale", "slack_weight", "terminal", "weighting",
-                             "max_iter", "input_rate_weights"]),
+                             "max_iter", "input_rate_weights", "preview"]),
             st.one_of(st.integers(-5, 12000), st.sampled_from([0, 1, 2, 5, 30, 10_000]),
                       NUMBER, st.booleans(), st.sampled_from(["outputs", "none"]),
                       st.lists(own, max_size=2), weights(k),
@@ -117,6 +160,22 @@ def scenario_dicts(draw):
         "lqr": st.dictionaries(st.just("design"), sometimes_bad(
             st.sampled_from(["continuous", "discrete"]), st.sampled_from(["fancy", 1])),
             max_size=1),
+        # the world of issue 19
+        "disturbances": st.lists(events(spec), max_size=3),
+        "noise": st.dictionaries(sometimes_bad(st.sampled_from(states + ("seed",)), NAMES),
+                                 sometimes_bad(st.sampled_from([0.0, 0.01, 0.5, 3]), NUMBER),
+                                 max_size=3),
+        "estimator": st.fixed_dictionaries({}, optional={
+            "kind": sometimes_bad(st.sampled_from(["none", "kalman", "ekf"]),
+                                  st.sampled_from(["particle", 1, None])),
+            "measured": sometimes_bad(st.lists(st.sampled_from(states), max_size=n,
+                                               unique=True),
+                                      st.one_of(NUMBER, st.lists(NAMES, max_size=3))),
+            "process_noise": st.dictionaries(name, sometimes_bad(
+                st.sampled_from([0.0, 0.5, 100.0]), NUMBER), max_size=2)}),
+        "plant_params": st.dictionaries(st.sampled_from(["M", "m", "l", "design_M", "spam"]),
+                                        sometimes_bad(st.sampled_from([0.2, 1.0, 2.5]),
+                                                      NUMBER), max_size=2),
     }
     coin = draw(st.randoms(use_true_random=True))
     for key, strategy in optional.items():
@@ -124,7 +183,9 @@ def scenario_dicts(draw):
             out[key] = draw(strategy)
     if coin.random() < 0.1:  # a typo, at the top or inside a table
         typo = draw(st.sampled_from(["duraton", "Model", "weights.q", "mpc.npp", "lqr.desing",
-                                     "limits.tau_mx", "params.spam", "initial.thta1"]))
+                                     "limits.tau_mx", "params.spam", "initial.thta1",
+                                     "noise.thta1", "estimator.knd", "plant_params.spam",
+                                     "disturbance"]))
         table, _, key = typo.rpartition(".")
         target = out.setdefault(table, {}) if table else out
         if isinstance(target, dict):
@@ -148,7 +209,7 @@ def outcome(data):
     assert 0 < scn.duration <= MAX_DURATION
     assert all(math.isfinite(v) for v in s.x0)
     res = simulate(s.plant, s.controller, s.x0, min(scn.duration, RUN_S),
-                   output_dt=min(scn.output_dt, 0.05))
+                   output_dt=min(scn.output_dt, 0.05), estimator=s.estimator)
     assert res.status in ("ok", "diverged", "failed")
     assert (res.status == "ok") == (res.reason == "")
     return "run", res, s
@@ -252,6 +313,58 @@ EDGE = {
     "weights a list": (_m(B, weights=[1, 2]), "weights"),
     "initial a number": (_m(B, initial=5), "initial"),
     "not a table": ([1, 2, 3], "scenario"),
+    # the world: disturbances, sensors, mismatch, moving references
+    "event not a table": (_m(B, disturbances=[5]), "disturbances[0]"),
+    "events a table": (_m(B, disturbances={"kind": "gust"}), "disturbances"),
+    "event without kind": (_m(B, disturbances=[{"axis": "x"}]), "disturbances[0].kind"),
+    "event axis yaw on a planar vehicle": (_m(B, disturbances=[
+        {"kind": "step", "axis": "yaw", "start": 0.0, "magnitude": 1.0}]),
+        "disturbances[0].axis"),
+    "gust without duration": (_m(B, disturbances=[
+        {"kind": "gust", "axis": "x", "start": 0.0, "magnitude": 1.0}]),
+        "disturbances[0].duration"),
+    "turbulence too fast": (_m(Q1, disturbances=[
+        {"kind": "turbulence", "axis": "roll", "start": 0.0, "duration": 1.0,
+         "magnitude": 0.1, "correlation_time": 0.001}]), "disturbances[0].correlation_time"),
+    "impulse at the start runs": (_m(Q2, disturbances=[
+        {"kind": "impulse", "axis": "z", "start": 0.0, "magnitude": 0.2}]), "run"),
+    "every kind at once runs": (_m(BA, controller="ampc", disturbances=[
+        {"kind": "impulse", "axis": "pitch", "start": 0.05, "magnitude": 0.01},
+        {"kind": "step", "axis": "z", "start": 0.0, "magnitude": 0.5},
+        {"kind": "gust", "axis": "x", "start": 0.0, "duration": 0.1, "magnitude": 1.0},
+        {"kind": "turbulence", "axis": "x", "start": 0.0, "duration": 0.2, "magnitude": 0.3,
+         "correlation_time": 0.05}]), "run"),
+    "noise nan": (_m(B, noise={"x": float("nan")}), "noise.x"),
+    "noise seed float": (_m(B, noise={"x": 0.1, "seed": 1.5}), "noise.seed"),
+    "noise on an unmeasured state": (_m(B, noise={"z": 0.1}, estimator={
+        "kind": "kalman", "measured": ["x", "theta1"]}), "noise.z"),
+    "measured twice": (_m(B, estimator={"kind": "ekf", "measured": ["x", "x", "z"]}),
+                       "estimator.measured"),
+    "measured nothing": (_m(B, estimator={"kind": "ekf", "measured": []}),
+                         "estimator.measured"),
+    "measured a string": (_m(B, estimator={"kind": "ekf", "measured": "x"}),
+                          "estimator.measured"),
+    "estimator a list": (_m(B, estimator=["ekf"]), "estimator"),
+    "ekf on Q2 runs": (_m(Q2, controller="ampc", noise={"x": 0.01, "phi_a": 1.0},
+                          estimator={"kind": "ekf"}), "run"),
+    "kalman with LQR on P2 runs": (_m(BA, noise={"theta2": 1.0}, estimator={
+        "kind": "kalman", "measured": ["x", "z", "theta1", "theta2"]}), "run"),
+    "noise with max_steps": (_m(B, noise={"x": 0.01}, lqr={"max_steps": 100}), "lqr.max_steps"),
+    "plant_params huge": (_m(BA, plant_params={"m": 1e9}), "plant_params.m"),
+    "plant_params joint stop runs": (_m(BA, plant_params={"joint_stop": True}), "run"),
+    "reference table of one point runs": (_m(B, reference={"x": {"t": [1.0], "value": [2.0]}}),
+                                          "run"),
+    "reference table huge value": (_m(B, reference={"x": {"t": [0, 1], "value": [0, 1e9]}}),
+                                   "reference.x.value"),
+    "reference table of strings": (_m(B, reference={"z": {"t": ["0"], "value": [0]}}),
+                                   "reference.z.t"),
+    "trajectory a number": (_m(B, reference={"trajectory": 3}), "reference.trajectory"),
+    "trajectory with a table on its state": (_m(B, reference={
+        "trajectory": "ramp", "x": {"t": [0, 1], "value": [0, 1]}}), "reference.x"),
+    "trajectory and a constant elsewhere runs": (_m(Q1, controller="mpc", reference={
+        "trajectory": "waypoints", "psi": 10.0}), "run"),
+    "preview off runs": (_m(B, **MPC, reference={"trajectory": "ramp"}, mpc={"preview": False}),
+                         "run"),
 }
 
 
@@ -307,6 +420,17 @@ TYPOS = [
     ({"model": BA, "limits": {"tau_mx": 1}}, "limits.tau_mx", "tau_max"),
     ({"model": B, "limits": {"F3": [0, 1]}}, "limits.F3", "F1"),
     ({"model": B, "params": {"MM": 2.0}}, "params.MM", "M"),
+    ({"model": B, "plant_params": {"MM": 2.0}}, "plant_params.MM", "M"),
+    ({"model": B, "noise": {"thta1": 0.1}}, "noise.thta1", "theta1"),
+    ({"model": B, "estimator": {"knd": "ekf"}}, "estimator.knd", "kind"),
+    ({"model": B, "estimator": {"kind": "ekf", "process_noise": {"x_dt": 1.0}}},
+     "estimator.process_noise.x_dt", "x_dot"),
+    ({"model": B, "disturbances": [{"kind": "gust", "axis": "x", "start": 0, "duration": 1,
+                                    "magnitud": 1}]}, "disturbances[0].magnitud", "magnitude"),
+    ({"model": B, "disturbances": [{"kind": "gus", "axis": "x"}]}, "disturbances[0].kind",
+     "gust"),
+    ({"model": B, "reference": {"trajectroy": "ramp"}}, "reference.trajectroy", "trajectory"),
+    ({"model": B, "reference": {"trajectory": "figure9"}}, "reference.trajectory", "figure8"),
 ]
 
 

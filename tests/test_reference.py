@@ -191,35 +191,45 @@ def test_the_horizon_qp_weights_each_stage_against_its_own_target():
         qp.set_reference(R[:-1])
 
 
-class Tracking:
-    """Stand-in for the MPC hook (report): before each step, the reference over the horizon
-    (preview) or r(t_k) held over it."""
-
-    def __init__(self, mpc, reference, preview):
-        self.mpc, self.reference, self.preview = mpc, reference, preview
-        self.sample_time = mpc.sample_time
-
-    def step(self, t, x):
-        mpc = self.mpc
-        window = (self.reference.window(t, mpc.sample_time, mpc.Np) if self.preview
-                  else self.reference.held(t, mpc.Np))
-        mpc.qp.set_reference(window)
-        mpc.x_ref = self.reference.at(t)  # the LQR fallback's set point
-        return mpc.step(t, x)
-
-    def stats(self):
-        return self.mpc.stats()
-
-
 def test_mpc_tracks_a_ramp_better_with_preview_than_held():
     m = models.get("birotor_appendage")
     r = Reference.build(m, {"x": {"t": [0, 1, 5], "value": [0, 0, 2]}})
     rms = {}
     for preview in (True, False):
-        mpc = thesis_mpc(m, mode="ampc")
-        res = simulate(Plant(m, "nonlinear", mpc.u_min, mpc.u_max), Tracking(mpc, r, preview),
-                       m.hover()[0], 6.0)
+        mpc = thesis_mpc(m, mode="ampc", reference=r, preview=preview)
+        res = simulate(Plant(m, "nonlinear", mpc.u_min, mpc.u_max), mpc, m.hover()[0], 6.0)
         assert res.status == "ok" and mpc.stats()["failures"] == 0
         rms[preview] = float(np.sqrt(np.mean((r.at_many(res.t)[:, 0] - res.x[:, 0]) ** 2)))
     # measured 2026: 0.025 m with preview, 0.49 m held
     assert rms[True] < 0.2 * rms[False], rms
+
+
+def test_the_mpc_hook_sets_the_horizon_and_the_fallback_from_the_reference():
+    m = models.get("birotor")
+    r = Reference.build(m, {"x": {"t": [0, 10], "value": [0, 2]}})
+    for preview in (True, False):
+        mpc = thesis_mpc(m, reference=r, preview=preview)
+        assert mpc.tracking is r and np.array_equal(mpc.x_ref, r.at(0.0))
+        mpc.step(1.0, m.hover()[0])
+        want = r.window(1.0, mpc.sample_time, mpc.Np) if preview else r.held(1.0, mpc.Np)
+        assert np.array_equal(mpc.qp.stage_reference, want)
+        assert np.array_equal(mpc.x_ref, r.at(1.0))
+        mpc.set_reference(r.at(2.0))  # a set point ends the tracking
+        assert mpc.tracking is None
+        mpc.step(3.0, m.hover()[0])
+        assert np.array_equal(mpc.qp.x_ref, r.at(2.0))
+    with pytest.raises(ConfigError) as exc:
+        thesis_mpc(m, reference=r, preview="yes")
+    assert exc.value.field == "mpc.preview"
+
+
+def test_a_constant_reference_flies_exactly_as_the_set_point():
+    m = models.get("birotor_appendage")
+    x0 = m.hover()[0].copy()
+    x0[m.state_index("theta1")] = math.radians(10.0)
+    runs = []
+    for kw in ({"x_ref": {"x": 1.0}}, {"reference": Reference.build(m, {"x": 1.0})}):
+        mpc = thesis_mpc(m, mode="ampc", **kw)
+        assert mpc.tracking is None
+        runs.append(simulate(Plant(m, "nonlinear", mpc.u_min, mpc.u_max), mpc, x0, 2.0))
+    assert np.array_equal(runs[0].x, runs[1].x) and np.array_equal(runs[0].u, runs[1].u)

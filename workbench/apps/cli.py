@@ -80,6 +80,35 @@ def _print_summary(result) -> None:
     print(f"cost ∫(eᵀQe+ūᵀRū)dt = {s['cost_integral']:.4f}, mean {s['cost_mean']:.4f} over "
           f"{s['cost_horizon_s']:.1f} s; thrust effort {s['thrust_effort']:.3f} N·s; "
           f"wall {result.wall_time * 1e3:.0f} ms")
+    for line in _world_lines(result):
+        print(line)
+
+
+def _world_lines(result) -> list[str]:
+    """The world's figures, briefly: attitude and tracking RMS; per disturbance event its
+    peak and recovery (worst over the positions and body angles); the estimate's and the
+    readings' error (metrics module doc)."""
+    from math import degrees
+
+    s, m = result.summary, result.model
+    lines = [f"body angle RMS {_fmt(s.get('body_angle_rms_deg'))}°, tracking RMS "
+             f"{_fmt(s.get('tracking_rms_m'))} m"]
+    body = {"theta1", "phi", "theta"}
+    for e in result.disturbances:
+        peak = e.get("peak") or {}
+        pos = [v for n, v in peak.items() if v is not None and not m.is_angle(n)]
+        ang = [v for n, v in peak.items() if v is not None and n in body]
+        rec = [v for n, v in (e.get("recovery_s") or {}).items()
+               if n in body or not m.is_angle(n)]
+        worst = "never" if not rec or None in rec else f"{max(rec):.3g} s"
+        lines.append(f"disturbance {e['kind']} {e['axis']} at {e['start']:g} s: peak "
+                     f"{_fmt(max(pos, default=None))} m, "
+                     f"{_fmt(degrees(max(ang)) if ang else None)}°; recovered {worst}")
+    if s.get("measurement_rms") is not None or s.get("measurement_rms_deg") is not None:
+        lines.append(f"estimate error RMS {_fmt(s.get('estimate_rms'))} m, "
+                     f"{_fmt(s.get('estimate_rms_deg'))}° (readings "
+                     f"{_fmt(s.get('measurement_rms'))} m, {_fmt(s.get('measurement_rms_deg'))}°)")
+    return lines
 
 
 def _fmt(v) -> str:

@@ -15,18 +15,29 @@ import numpy as np
 
 import models
 from controllers import LQR, MPC_MODES, SimResult, diagonal, lqr_gain, scaled, simulate, spans
+from controllers.estimator import Estimator
+from controllers.reference import Reference
+from controllers.sensor import SENSOR_SAMPLE_TIME
 from controllers.weights import bryson
-from models import ConfigError, Model
+from models import ConfigError, DisturbanceSchedule, Model
 from models.plant import MAX_STEPS, Plant
 
-from . import defaults
-from .metrics import quadratic_cost, step_metrics, thrust_effort
+from . import defaults, references, sensing
+from .metrics import (MOVING_NULL, disturbance_response, quadratic_cost, step_metrics,
+                      thrust_effort, world_summary)
 from .scenario import Scenario
 
 
 @dataclass
 class Setup:
-    """Everything a run needs, resolved from a scenario (SI units throughout)."""
+    """Everything a run needs, resolved from a scenario (SI units throughout).
+
+    ``model`` is the model the controller (gain, QP, estimator) is designed on; ``plant``
+    integrates ``plant.model``, which differs from it by the scenario's ``[plant_params]``
+    (mismatch) and carries the ``[[disturbances]]`` schedule. ``reference`` is r(t) (x_ref is
+    r(0)); ``estimator`` (with its sensor) sits between plant and controller when the
+    scenario has ``[noise]`` or ``[estimator]``, else None.
+    """
 
     scenario: Scenario
     model: Model
@@ -38,6 +49,8 @@ class Setup:
     Q: np.ndarray
     R: np.ndarray
     gain: np.ndarray | None = None
+    reference: Reference | None = None
+    estimator: Estimator | None = None
 
 
 @dataclass
@@ -57,6 +70,16 @@ class Result:
     wall_time: float
     solver: dict = field(default_factory=dict)
     violations: dict[str, float] = field(default_factory=dict)
+    reference_trajectory: np.ndarray | None = None
+    """r(t) (m, n) at the output times, SI, when the reference moves (else None: x_ref)."""
+    disturbance_inputs: np.ndarray | None = None
+    """The applied wrench (m, n_w) by ``model.disturbance_axes`` (N, N·m), when the scenario
+    has disturbance events; impulses are not in it (see ``disturbances``)."""
+    disturbances: list[dict[str, Any]] = field(default_factory=list)
+    """One entry per event: its settings, ``peak`` and ``recovery_s`` by tracked state
+    (:func:`workbench.engine.metrics.disturbance_response`)."""
+    plant_params: dict[str, float] | None = None
+    """The plant's parameters where ``[plant_params]`` made it differ from ``model``'s."""
 
     @property
     def status(self) -> str:
@@ -93,13 +116,30 @@ class Result:
             "trim": {n: float(v) for n, v in zip(m.input_names, self.u_e)},
             "weights": {"Q": _floats(np.diag(self.Q)), "R": _floats(np.diag(self.R))},
             "units": "SI: m, rad, m/s, rad/s, N, N·m; *_deg metrics in degrees",
-            "params": dict(m.params),
+            "params": dict(m.params if self.plant_params is None else self.plant_params),
             "design_params": dict(m.design.params),
             "wall_time_s": self.wall_time,
             "scenario": self.scenario.to_dict(),
         }
         if self.solver:
             out["solver"] = self.solver
+        if self.reference_trajectory is not None:
+            moving = [i for i, n in enumerate(m.state_names)
+                      if np.any(self.reference_trajectory[:, i] != self.x_ref[i])]
+            out["reference_trajectory"] = {m.state_names[i]: _floats(
+                self.reference_trajectory[:, i]) for i in moving}
+        if self.disturbance_inputs is not None:
+            out["disturbance_inputs"] = {a: _floats(self.disturbance_inputs[:, j])
+                                         for j, a in enumerate(m.disturbance_axes)}
+        if self.disturbances:
+            out["disturbances"] = self.disturbances
+        if self.sim.measurement is not None:
+            y = self.sim.measurement
+            out["measurement"] = {n: _floats(y[:, i]) for i, n in enumerate(m.state_names)
+                                  if not np.all(np.isnan(y[:, i]))}
+        if self.sim.estimate is not None:
+            out["estimate"] = {n: _floats(self.sim.estimate[:, i])
+                               for i, n in enumerate(m.state_names)}
         return out
 
     def to_json(self, **kw: Any) -> str:
@@ -112,6 +152,7 @@ class Result:
         for t, x, u in zip(self.sim.t, self.sim.x, self.sim.u):
             w.writerow([f"{t:.6g}", *(f"{v:.10g}" for v in x), *(f"{v:.10g}" for v in u)])
         return buf.getvalue()
+
 
 def _floats(a: np.ndarray) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in np.asarray(a, float)]
@@ -175,10 +216,13 @@ def _finite_or_inf(field_name: str, value: Any) -> float:
     return float(value)
 
 
-def weights(model: Model, scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """(Q, R) on the unscaled model from ``[weights]`` (defaults: thesis first approach)."""
+def weights(model: Model, scn: Scenario, *, sampled_sensor: bool = False
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """(Q, R) on the unscaled model from ``[weights]`` (defaults: thesis first approach;
+    with ``sampled_sensor``, an LQR the engine samples at models.TS to read its sensor, the
+    browser's weights where they differ, thesis-notes R15)."""
     w = scn.weights
-    q_default, r_default = defaults.LQR_WEIGHTS[model.name]
+    q_default, r_default = defaults.weights(model.name, "lqr", browser=sampled_sensor)
     if w.get("bryson"):
         Q, R = bryson(model)
     else:
@@ -194,24 +238,40 @@ def weights(model: Model, scn: Scenario) -> tuple[np.ndarray, np.ndarray]:
 
 
 def setup(scn: Scenario) -> Setup:
-    """Resolve a scenario into model, plant, controller and initial state."""
+    """Resolve a scenario into model, plant, controller, estimator and initial state.
+
+    The controller, its gain or QP and the estimator are designed on the scenario's model
+    (``[params]``); the plant is that model with ``[plant_params]`` on top (the mismatch) and
+    the ``[[disturbances]]`` acting on it.
+    """
     scn.validate()  # one check for every field, also for a Scenario built directly
     params = dict(scn.params)
     if scn.controller == "clqr" and models.SPECS[scn.model].appendage_inputs:
         params.setdefault("joint_stop", True)  # the thesis' appendage "hits its limit" (§11.4)
     model = models.get(scn.model, scn.preset, **params)
+    plant_model = (models.get(scn.model, scn.preset, **{**params, **scn.plant_params})
+                   if scn.plant_params else model)
     x_e, u_e = model.hover()
     x0 = _vector_by_name(model, scn.initial, x_e)
-    x_ref = _vector_by_name(model, scn.reference, x_e)
+    reference = references.build_reference(model, scn.reference, base=x_e)
+    x_ref = reference.value
     lo, hi = input_bounds(model, scn)
-    plant = Plant(model, scn.plant, lo, hi, max_steps=scn.lqr.get("max_steps", MAX_STEPS))
+    schedule = (DisturbanceSchedule(scn.disturbances, model.disturbance_axes)
+                if scn.disturbances else None)
+    plant = Plant(plant_model, scn.plant, lo, hi,
+                  max_steps=scn.lqr.get("max_steps", MAX_STEPS), disturbance=schedule)
+    is_sensed = sensing.sensed(scn.noise, scn.estimator)
     gain = None
     if scn.controller in MPC_MODES:
         from .mpc_setup import build_mpc
 
-        controller, Q, R = build_mpc(model, scn, x_ref=x_ref, lower=lo, upper=hi)
+        controller, Q, R = build_mpc(model, scn, reference=reference, lower=lo, upper=hi)
     else:
-        Q, R = weights(model, scn)
+        # A sensor is read once per sample: an LQR without a sample time is then sampled at
+        # models.TS with the discrete gain (controllers/sensor.py, thesis-notes R15).
+        resampled = is_sensed and scn.sample_time is None
+        sample_time = SENSOR_SAMPLE_TIME if resampled else scn.sample_time
+        Q, R = weights(model, scn, sampled_sensor=resampled)
         if "tau_rate_max" in scn.limits:
             raise ConfigError("limits.tau_rate_max", "a torque-rate limit needs an MPC "
                               f"controller ({', '.join(MPC_MODES)})")
@@ -223,10 +283,13 @@ def setup(scn: Scenario) -> Setup:
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise ConfigError("params", "the hover linearization is not finite for these "
                               "parameters")
-        design_ts = scn.sample_time if scn.lqr.get("design") == "discrete" else None
-        gain = lqr_gain(A, B, Q, R, Ts=design_ts)
-        controller = LQR(gain, x_ref, u_e, sample_time=scn.sample_time)
-    return Setup(scn, model, plant, controller, x0, x_ref, u_e, Q, R, gain)
+        design = scn.lqr.get("design", "discrete" if resampled else "continuous")
+        gain = lqr_gain(A, B, Q, R, Ts=sample_time if design == "discrete" else None)
+        controller = LQR(gain, reference, u_e, sample_time=sample_time)
+    estimator = (sensing.build(model, scn.noise, scn.estimator, controller.sample_time, u_e)
+                 if is_sensed else None)
+    return Setup(scn, model, plant, controller, x0, x_ref, u_e, Q, R, gain, reference,
+                 estimator)
 
 
 def run(scn: Scenario, *, cancel: threading.Event | None = None,
@@ -235,21 +298,27 @@ def run(scn: Scenario, *, cancel: threading.Event | None = None,
     s = setup(scn)
     start = time.perf_counter()
     sim = simulate(s.plant, s.controller, s.x0, scn.duration, output_dt=scn.output_dt,
-                   cancel=cancel, progress=progress)
+                   cancel=cancel, progress=progress, estimator=s.estimator)
     wall = time.perf_counter() - start
     return _result(s, sim, wall)
 
 
 def _result(s: Setup, sim: SimResult, wall: float) -> Result:
     m = s.model
+    reference = s.reference
+    moving = () if reference is None else reference.moving_states
+    r_t = reference.at_many(sim.t) if moving else None
     metrics = {}
     for i, name in enumerate(m.state_names):
         entry = step_metrics(sim.t, sim.x[:, i], float(s.x_ref[i]))
+        if i in moving:  # no step to time: the step figures are null (metrics module doc)
+            entry.update(dict.fromkeys(MOVING_NULL))
         if m.is_angle(name):
             for key in ("peak_min", "peak_max", "abs_max", "final"):
                 entry[f"{key}_deg"] = math.degrees(entry[key])
         metrics[name] = entry
-    cost, cost_mean = quadratic_cost(sim.t, sim.x, sim.u, s.x_ref, s.u_e, s.Q, s.R)
+    target = s.x_ref if r_t is None else r_t
+    cost, cost_mean = quadratic_cost(sim.t, sim.x, sim.u, target, s.u_e, s.Q, s.R)
     rotors = [m.input_index(n) for n in m.spec.rotor_inputs]
     effort, effort_sq = thrust_effort(sim.t, sim.u[:, rotors], s.u_e[rotors])
     summary = {
@@ -271,8 +340,19 @@ def _result(s: Setup, sim: SimResult, wall: float) -> Result:
     positions = [v for n, v in excess.items() if n in m.state_names and not m.is_angle(n)]
     summary["bound_excess_deg"] = math.degrees(max(angles, default=0.0))
     summary["bound_excess_m"] = max(positions, default=0.0)
+    schedule = s.plant.disturbance
+    events = disturbance_response(m, sim.t, sim.x - target,
+                                  () if schedule is None else schedule.events)
+    Ts = getattr(s.controller, "sample_time", None)
+    per = max(1, int(round(Ts / s.scenario.output_dt))) if Ts else 1
+    summary.update(world_summary(m, sim.t, sim.x, target, events, sim.measurement,
+                                 sim.estimate, sample_rows=slice(None, None, per)))
+    plant_params = (dict(s.plant.model.params) if s.plant.model is not m else None)
     return Result(s.scenario, m, sim, s.x_ref, s.u_e, s.Q, s.R, s.gain, metrics, summary, wall,
-                  solver=sim.stats or {}, violations=excess)
+                  solver=sim.stats or {}, violations=excess, reference_trajectory=r_t,
+                  disturbance_inputs=(None if not s.scenario.disturbances
+                                      else s.plant.applied_disturbance(sim.t)),
+                  disturbances=events, plant_params=plant_params)
 
 
 THRUST_INPUTS = ("F1", "F2", "U1")

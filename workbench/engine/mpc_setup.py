@@ -6,6 +6,7 @@ import numpy as np
 
 from controllers import diagonal
 from controllers.mpc import MPC, thesis_mpc
+from controllers.reference import Reference
 from controllers.tuning import THESIS_MPC
 from controllers.weights import spans
 from models import ConfigError, Model
@@ -23,14 +24,16 @@ _MPC_OPTIONS = {"Np": "Np", "Nc": "Nc", "input_rate_weights": "input_rate_weight
 # result's ``solver`` record counts it under failure_reasons / fallbacks.
 
 
-def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarray,
+def build_mpc(model: Model, scn: Scenario, *, reference: Reference, lower: np.ndarray,
               upper: np.ndarray) -> tuple[MPC, np.ndarray, np.ndarray]:
     """The controller and the (Q, R) its cost amounts to on SI variables.
 
     ``[weights]`` Q / R give the MPC output / input weights — the cost's diagonals on SI
     variables (thesis-notes R1), or with ``[mpc] weighting = "scaled"`` weights on scaled
     variables (toolbox convention, thesis-notes §10); ``[mpc]`` the horizons, rate weights,
-    soft bounds and slack weight; ``[limits]`` the input bounds and ``tau_rate_max``.
+    soft bounds, slack weight and ``preview``; ``[limits]`` the input bounds and
+    ``tau_rate_max``. ``reference`` is the scenario's r(t): a set point (r(0), as before) or,
+    when it moves, tracked by every step over the horizon (``preview``, default) or held.
     """
     table = THESIS_MPC[model.name]
     out_w = diagonal(scn.weights.get("Q", table["output_weights"]), model.state_names,
@@ -40,7 +43,8 @@ def build_mpc(model: Model, scn: Scenario, *, x_ref: np.ndarray, lower: np.ndarr
     if in_w.min() <= 0:
         bad = model.input_names[int(np.argmin(in_w))]
         raise ConfigError("weights.R", f"entry {bad} is 0: every input needs a weight > 0")
-    kw = {"mode": scn.controller, "Ts": scn.sample_time, "x_ref": x_ref,
+    kw = {"mode": scn.controller, "Ts": scn.sample_time, "x_ref": reference.value,
+          "reference": reference, "preview": scn.mpc.get("preview", True),
           "output_weights": out_w, "input_weights": in_w, "u_min": lower, "u_max": upper}
     for key, target in _MPC_OPTIONS.items():
         if key in scn.mpc:

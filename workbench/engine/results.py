@@ -80,9 +80,22 @@ def result_from_dict(data: Mapping[str, Any]) -> engine.Result:
         R = np.diag(_column(data["weights"]["R"]))
         gain = None if data.get("gain") is None else np.array(data["gain"], float)
         excess = _violations(data.get("violations"), model, scn, x, u)
+        n = len(t)
+        sim.measurement = _by_name(data, "measurement", model.state_names, n, partial=True)
+        sim.estimate = _by_name(data, "estimate", model.state_names, n)
+        r_t = _by_name(data, "reference_trajectory", model.state_names, n, partial=True)
+        if r_t is not None:
+            r_t = np.where(np.isnan(r_t), x_ref, r_t)
+        wrench = _by_name(data, "disturbance_inputs", model.disturbance_axes, n)
+        events = data.get("disturbances", [])
+        if not isinstance(events, list) or not all(isinstance(e, Mapping) for e in events):
+            raise ConfigError("result.disturbances", "must be a list of event tables")
         return engine.Result(scn, model, sim, x_ref, u_e, Q, R, gain, dict(data["metrics"]),
                              dict(data["summary"]), float(data.get("wall_time_s", 0.0)),
-                             solver=solver, violations=excess)
+                             solver=solver, violations=excess, reference_trajectory=r_t,
+                             disturbance_inputs=wrench,
+                             disturbances=[dict(e) for e in events],
+                             plant_params=dict(data["params"]) if scn.plant_params else None)
     except ConfigError:
         raise
     except (KeyError, TypeError, ValueError, IndexError) as exc:
@@ -93,6 +106,38 @@ def result_from_dict(data: Mapping[str, Any]) -> engine.Result:
 def _column(values: Any) -> np.ndarray:
     """A JSON list (null for a non-finite sample) as a float array."""
     return np.array([np.nan if v is None else v for v in values], float)
+
+
+def _by_name(data: Mapping[str, Any], key: str, names: tuple[str, ...], length: int, *,
+             partial: bool = False) -> np.ndarray | None:
+    """A result's table of series by name (``estimate``, ``disturbance_inputs``, …) as an
+    array (length, len(names)), NaN for a name a ``partial`` table leaves out; None when the
+    result has no such table.
+
+    Raises
+    ------
+    ConfigError
+        ``result.<key>`` (not a table, an unknown name, a missing one), ``result.<key>.<name>``
+        (a series of another length than t).
+    """
+    table = data.get(key)
+    if table is None:
+        return None
+    if not isinstance(table, Mapping):
+        raise ConfigError(f"result.{key}", "must be a table of series by name")
+    reject_unknown(table, names, f"result.{key}.", what="name")
+    out = np.full((length, len(names)), np.nan)
+    for j, name in enumerate(names):
+        if name not in table:
+            if partial:
+                continue
+            raise ConfigError(f"result.{key}", f"has no series {name}")
+        column = _column(table[name])
+        if column.shape != (length,):
+            raise ConfigError(f"result.{key}.{name}", f"{column.size} samples for "
+                              f"{length} times")
+        out[:, j] = column
+    return out
 
 
 def _trajectories(data: Mapping[str, Any], model: models.Model

@@ -16,8 +16,10 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
     [initial]                       # by state name; angles in degrees (rates in deg/s)
     theta1 = 5
 
-    [reference]                     # set point by state name; others track hover
-    x = 1
+    [reference]                     # by state name; others track hover: a set point (a
+    x = 1                           # step), a table {t = [...], value = [...]} (s; units as
+                                    # [initial]) or trajectory = "figure8" | "file.csv"
+                                    # (engine/references.py)
 
     [limits]                        # tau_max, tau_rate_max (N·m, N·m/s), F1 = [lo, hi], F1_max, …
     tau_max = 5
@@ -29,7 +31,21 @@ A scenario file (TOML; JSON with the same keys is accepted too)::
 
     [mpc]                           # Np, Nc (1 … MAX_HORIZON steps), input_rate_weights,
                                     # soft, slack_weight, terminal, weighting, scale,
-                                    # max_iter
+                                    # max_iter, preview (the reference over the horizon)
+
+    [[disturbances]]                # any number: kind, axis, start, duration, magnitude,
+    kind = "gust"                   # correlation_time, seed (models/disturbances.py)
+    axis = "x"
+    start = 2.0
+    duration = 0.5
+    magnitude = 2.0
+
+    [noise]                         # measurement noise std by state (units of [initial]),
+    x = 0.01                        # seed; [estimator] kind, measured, process_noise
+                                    # (engine/sensing.py)
+
+    [plant_params]                  # the plant's parameters where they differ from the
+    m = 0.85                        # model the controller is designed on (mismatch)
 
 Every field is checked here, before anything runs: an unknown key (a typo) is an error
 naming it (with the closest allowed key), a number outside its range names the range.
@@ -54,9 +70,10 @@ from controllers.modes import MPC_MODES
 from controllers.mpc import WEIGHTINGS
 from controllers.tuning import THESIS_MPC, mpc_tuning
 from models import ConfigError
+from models.disturbances import parse_event
 from models.errors import did_you_mean, reject_unknown, whole_number
 
-from . import defaults
+from . import defaults, references, sensing
 
 SCENARIO_DIR = static.folder("scenarios")
 """Folder of the shipped scenarios (``static/scenarios/*.toml``), through the package."""
@@ -76,15 +93,18 @@ MAX_ITER = 100_000
 """Largest ``[mpc] max_iter`` (OSQP iterations of a warm-started step)."""
 MAX_LSODA_STEPS = 1_000_000
 """Largest ``[lqr] max_steps`` (LSODA steps between two output samples; default 5000)."""
+MAX_EVENTS = 1000
+"""Most ``[[disturbances]]`` events in one scenario."""
 
 _TOP_KEYS = ("name", "description", "model", "preset", "controller", "duration", "plant",
              "sample_time", "output_dt", "weights", "initial", "reference", "limits", "params",
-             "mpc", "lqr")
+             "mpc", "lqr", "disturbances", "noise", "estimator", "plant_params")
+_TABLES = ("weights", "initial", "reference", "limits", "params", "mpc", "lqr", "noise",
+           "estimator", "plant_params")
 _WEIGHT_KEYS = ("Q", "R", "scaling", "bryson")
 _LQR_KEYS = ("design", "max_steps")
 _MPC_KEYS = ("Np", "Nc", "input_rate_weights", "soft", "slack_weight", "terminal", "weighting",
-             "scale",
-             "max_iter")
+             "scale", "max_iter", "preview")
 
 
 def read_file(path: str | Path, field_name: str) -> str:
@@ -114,11 +134,15 @@ class Scenario:
     output_dt: float = 0.01
     weights: dict[str, Any] = field(default_factory=dict)
     initial: dict[str, float] = field(default_factory=dict)
-    reference: dict[str, float] = field(default_factory=dict)
+    reference: dict[str, Any] = field(default_factory=dict)
     limits: dict[str, Any] = field(default_factory=dict)
     params: dict[str, Any] = field(default_factory=dict)
     mpc: dict[str, Any] = field(default_factory=dict)
     lqr: dict[str, Any] = field(default_factory=dict)
+    disturbances: list[dict[str, Any]] = field(default_factory=list)
+    noise: dict[str, Any] = field(default_factory=dict)
+    estimator: dict[str, Any] = field(default_factory=dict)
+    plant_params: dict[str, Any] = field(default_factory=dict)
     name: str = ""
     description: str = ""
 
@@ -157,10 +181,15 @@ class Scenario:
             raise ConfigError("scenario", "must be a table of settings")
         reject_unknown(data, _TOP_KEYS, "")
         kwargs = {k: data[k] for k in data}
-        for table in ("weights", "initial", "reference", "limits", "params", "mpc", "lqr"):
+        for table in _TABLES:
             if table in kwargs and not isinstance(kwargs[table], dict):
                 raise ConfigError(table, "must be a table")
             kwargs[table] = dict(kwargs.get(table, {}))
+        events = kwargs.get("disturbances", [])
+        if not isinstance(events, list):
+            raise ConfigError("disturbances", "must be a list of events ([[disturbances]] "
+                              f"tables), got {type(events).__name__}")
+        kwargs["disturbances"] = [dict(e) if isinstance(e, dict) else e for e in events]
         scn = cls(**kwargs)
         scn.validate()
         return scn
@@ -193,15 +222,21 @@ class Scenario:
         if samples > MAX_SAMPLES:
             raise ConfigError("output_dt", f"duration / output_dt = {samples:.3g} samples; at "
                               f"most {MAX_SAMPLES:g} (raise output_dt or shorten duration)")
+        is_sensed = sensing.sensed(self.noise, self.estimator)
         if "design" in self.lqr:
             _choice("lqr.design", self.lqr["design"], ("continuous", "discrete"))
-            if self.lqr["design"] == "discrete" and self.sample_time is None:
+            if (self.lqr["design"] == "discrete" and self.sample_time is None
+                    and not is_sensed):
                 raise ConfigError("lqr.design", "a discrete LQR needs sample_time > 0")
         if "max_steps" in self.lqr:
             whole_number("lqr.max_steps", self.lqr["max_steps"], 1, MAX_LSODA_STEPS)
             if self.sample_time is not None:
                 raise ConfigError("lqr.max_steps", "bounds LSODA on a continuous law; this "
                                   f"scenario is sampled (sample_time = {self.sample_time} s)")
+            if is_sensed:
+                raise ConfigError("lqr.max_steps", "bounds LSODA on a continuous law; with "
+                                  "[noise] or [estimator] the LQR reads its sensor every "
+                                  f"{models.TS} s (sampled)")
         if "scaling" in self.weights:
             _choice("weights.scaling", self.weights["scaling"], ("none", "spans"))
         if "bryson" in self.weights and not isinstance(self.weights["bryson"], bool):
@@ -210,17 +245,28 @@ class Scenario:
         for key, names, low in (("Q", spec.state_names, 0.0), ("R", spec.input_names, None)):
             if key in self.weights:
                 _check_weights(f"weights.{key}", self.weights[key], names, low)
-        for table in ("initial", "reference"):
-            for name, value in getattr(self, table).items():
-                if name not in spec.state_names:
-                    raise ConfigError(f"{table}.{name}", f"unknown state for {self.model}; "
-                                      f"states are {', '.join(spec.state_names)}")
-                getattr(self, table)[name] = _number(f"{table}.{name}", value,
-                                                     low=-1e6, high=1e6)
+        for name, value in self.initial.items():
+            if name not in spec.state_names:
+                raise ConfigError(f"initial.{name}", f"unknown state for {self.model}; "
+                                  f"states are {', '.join(spec.state_names)}")
+            self.initial[name] = _number(f"initial.{name}", value, low=-1e6, high=1e6)
+        for name in self.reference:  # names first: a typo is named before any file is read
+            if name != references.TRAJECTORY_KEY and name not in spec.state_names:
+                allowed = spec.state_names + (references.TRAJECTORY_KEY,)
+                raise ConfigError(f"reference.{name}", f"unknown state for {self.model}"
+                                  f"{did_you_mean(name, allowed)}; states are "
+                                  f"{', '.join(spec.state_names)} (or trajectory)")
         _check_limits(self.limits, spec)
         _check_mpc(self.mpc, spec)
+        for key in ("noise", "estimator", "plant_params"):
+            if not isinstance(getattr(self, key), dict):
+                raise ConfigError(key, "must be a table")
+        self.disturbances = _check_disturbances(self.disturbances, spec)
         # Model parameters are checked by models.get, which names the field.
-        models.get(self.model, self.preset, **self.params)
+        model = models.get(self.model, self.preset, **self.params)
+        self.reference = references.check_reference(model, self.reference)
+        _check_plant_params(self)
+        sensing.check(model, self.noise, self.estimator, self.sample_time)
 
     # -- writing -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -228,22 +274,30 @@ class Scenario:
         out: dict[str, Any] = {}
         for f in fields(self):
             value = getattr(self, f.name)
-            if value in (None, "", {}) and f.name not in ("model",):
+            if (value is None or (isinstance(value, (str, dict, list)) and not value)) \
+                    and f.name not in ("model",):
                 continue
-            out[f.name] = value
+            out[f.name] = copy.deepcopy(value)
         return out
 
     def to_toml(self) -> str:
-        """The scenario as a TOML file ``workbench run`` accepts unchanged."""
+        """The scenario as a TOML file ``workbench run`` accepts unchanged (tables as
+        ``[table]``, the disturbance events as ``[[disturbances]]``, nested tables inline)."""
         data = self.to_dict()
         lines = []
         tables = {k: v for k, v in data.items() if isinstance(v, dict)}
+        arrays = {k: v for k, v in data.items()
+                  if isinstance(v, list) and v and all(isinstance(e, dict) for e in v)}
         for key, value in data.items():
-            if key not in tables:
+            if key not in tables and key not in arrays:
                 lines.append(f"{key} = {_toml_value(value)}")
         for key, table in tables.items():
             lines.append(f"\n[{key}]")
-            lines.extend(f"{k} = {_toml_value(v)}" for k, v in table.items())
+            lines.extend(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in table.items())
+        for key, entries in arrays.items():
+            for entry in entries:
+                lines.append(f"\n[[{key}]]")
+                lines.extend(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in entry.items())
         return "\n".join(lines) + "\n"
 
 
@@ -283,12 +337,24 @@ def scenario_path(name_or_path: str | Path) -> Path:
                       f"{did_you_mean(stem, shipped)}; shipped: {', '.join(shipped)}")
 
 
+def _toml_key(key: str) -> str:
+    """A bare key where TOML allows one, else a quoted one."""
+    if key and all(c.isascii() and (c.isalnum() or c in "_-") for c in key):
+        return key
+    return json.dumps(key, ensure_ascii=False)
+
+
 def _toml_value(value: Any) -> str:
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{_toml_key(str(k))} = {_toml_value(v)}"
+                                for k, v in value.items()) + " }"
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, (int, float)):
         if isinstance(value, float) and math.isinf(value):
             return "inf" if value > 0 else "-inf"
+        if isinstance(value, float) and math.isnan(value):
+            return "nan"
         return repr(value)
     if isinstance(value, str):
         return json.dumps(value, ensure_ascii=False)
@@ -348,6 +414,36 @@ def _check_limits(limits: dict[str, Any], spec: Any) -> None:
                                   f"{name}_max = {hi:g}")
 
 
+def _check_disturbances(events: Any, spec: Any) -> list[dict[str, Any]]:
+    """``[[disturbances]]``: each event checked on the model's axes (models/disturbances.py,
+    fields ``disturbances[i].<key>``), returned as plain tables with a turbulence event's
+    default seed (its index) written out."""
+    if not isinstance(events, list):
+        raise ConfigError("disturbances", "must be a list of events ([[disturbances]] tables)")
+    if len(events) > MAX_EVENTS:
+        raise ConfigError("disturbances", f"{len(events)} events; at most {MAX_EVENTS}")
+    return [parse_event(e, spec.disturbance_axes, f"disturbances[{i}]", i).as_dict()
+            for i, e in enumerate(events)]
+
+
+def _check_plant_params(scn: "Scenario") -> None:
+    """``[plant_params]``: parameters of the plant only (mismatch), checked by models.get on
+    top of ``[params]``; errors name ``plant_params.<key>``."""
+    for key in scn.plant_params:
+        if key.startswith("design_"):
+            raise ConfigError(f"plant_params.{key}", "a design-model parameter: the controller's "
+                              "model is set in [params]; [plant_params] changes the plant only")
+    if not scn.plant_params:
+        return
+    try:
+        models.get(scn.model, scn.preset, **{**scn.params, **scn.plant_params})
+    except ConfigError as exc:
+        key = exc.field.partition(".")[2]
+        if exc.field.startswith("params.") and key in scn.plant_params:
+            raise ConfigError(f"plant_params.{key}", exc.message) from None
+        raise
+
+
 def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
     """``[mpc]`` value types and ranges (the controller checks the rest, mpc_setup)."""
     for key in ("Np", "Nc"):
@@ -362,8 +458,9 @@ def _check_mpc(mpc: dict[str, Any], spec: Any) -> None:
         whole_number("mpc.max_iter", mpc["max_iter"], 1, MAX_ITER)
     if "slack_weight" in mpc:
         _number("mpc.slack_weight", mpc["slack_weight"], low=0.0, high=1e12, low_open=True)
-    if "terminal" in mpc and not isinstance(mpc["terminal"], bool):
-        raise ConfigError("mpc.terminal", f"must be true or false, got {mpc['terminal']!r}")
+    for key in ("terminal", "preview"):
+        if key in mpc and not isinstance(mpc[key], bool):
+            raise ConfigError(f"mpc.{key}", f"must be true or false, got {mpc[key]!r:.40}")
     if "soft" in mpc:
         soft = mpc["soft"]
         names = [soft] if isinstance(soft, str) else soft
@@ -427,19 +524,43 @@ def _model_keys(model_name: str) -> set[str]:
 
 def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
     """``scenario`` (a scenario dict) moved onto another vehicle: what applies is kept
-    (controller, preset, duration, initial values and references by state name, weights by
-    state/input name, limits the vehicle has, horizons, parameters it has); the rest takes
-    the vehicle's defaults. How the browser's comparison and the batch runner's partner
-    fly "the same settings" on the other vehicle."""
+    (controller, preset, duration, initial values and references by state name — tables and
+    the trajectory too —, weights by state/input name, limits the vehicle has, horizons,
+    parameters and plant parameters it has, disturbance events on the axes it has, noise by
+    state name with its seed, the estimator with its measured states and process noise
+    filtered to the states it has); the rest takes the vehicle's defaults. How the browser's
+    comparison and the batch runner's partner fly "the same settings" on the other vehicle:
+    the partners of a comparison share their disturbance axes, so both meet every event."""
     src = copy.deepcopy(dict(scenario))
     spec = models.SPECS[model_name]
     out = {k: v for k, v in src.items()
-           if k not in ("model", "weights", "initial", "reference", "limits", "params")}
+           if k not in ("model", "weights", "initial", "reference", "limits", "params",
+                        "disturbances", "noise", "estimator", "plant_params")}
     out["model"] = model_name
-    for table in ("initial", "reference"):
-        values = {k: v for k, v in src.get(table, {}).items() if k in spec.state_names}
+    for table in ("initial", "reference", "noise"):
+        values = {k: v for k, v in src.get(table, {}).items()
+                  if k in spec.state_names or (table, k) in (("reference", "trajectory"),
+                                                             ("noise", "seed"))}
         if values:
             out[table] = values
+    events = [e for e in src.get("disturbances", [])
+              if not isinstance(e, dict) or e.get("axis") in spec.disturbance_axes]
+    if events:
+        out["disturbances"] = events
+    estimator = dict(src.get("estimator", {}))
+    if isinstance(estimator.get("measured"), list):
+        measured = [n for n in estimator["measured"] if n in spec.state_names]
+        if measured:
+            estimator["measured"] = measured
+        else:
+            del estimator["measured"]
+    if isinstance(estimator.get("process_noise"), dict):
+        estimator["process_noise"] = {k: v for k, v in estimator["process_noise"].items()
+                                      if k in spec.state_names}
+        if not estimator["process_noise"]:
+            del estimator["process_noise"]
+    if estimator or "estimator" in src:
+        out["estimator"] = estimator
     old_model = src.get("model", model_name)
     w = src.get("weights", {})
     if "Q" in w or "R" in w:
@@ -469,9 +590,10 @@ def transfer(scenario: Mapping[str, Any], model_name: str) -> dict[str, Any]:
             limits[key] = value
     if limits:
         out["limits"] = limits
-    params = {k: v for k, v in src.get("params", {}).items() if k in _model_keys(model_name)}
-    if params:
-        out["params"] = params
+    for table in ("params", "plant_params"):
+        values = {k: v for k, v in src.get(table, {}).items() if k in _model_keys(model_name)}
+        if values:
+            out[table] = values
     rates = src.get("mpc", {}).get("input_rate_weights")
     if isinstance(rates, list) and len(rates) == len(models.SPECS[old_model].input_names):
         by_name = dict(zip(models.SPECS[old_model].input_names, rates))  # by input name
@@ -509,9 +631,10 @@ def partner_of(scenario: Mapping[str, Any]) -> dict[str, Any]:
     data = transfer(scenario, conventional)
     appendage_own = (set(models.SPECS[model].eom_params)
                      - set(models.SPECS[conventional].eom_params))
-    params = {k: v for k, v in data.pop("params", {}).items() if k not in appendage_own}
-    if params:
-        data["params"] = params
+    for table in ("params", "plant_params"):
+        values = {k: v for k, v in data.pop(table, {}).items() if k not in appendage_own}
+        if values:
+            data[table] = values
     data.pop("name", None)
     data.pop("description", None)
     return Scenario.from_dict(data).to_dict()

@@ -9,9 +9,9 @@ in ``bench_failures``; a figure beyond a promise of the README (:data:`GOALS`) i
 ``bench_goals_missed``. ``workbench bench`` exits with status 3 when either is non-zero.
 
 The groups live one module each in this package (``dynamics``, ``lqr``, ``mpc``,
-``planner``, ``gui``, ``load``, ``fuzz``; ``probe`` is the websocket client the load group
-drives the server with) and are imported only when they run: nothing outside
-``workbench.apps.bench`` imports them.
+``planner``, ``gui``, ``load``, ``fuzz``, ``batch``, ``realism``; ``probe`` is the websocket
+client the load group drives the server with) and are imported only when they run: nothing
+outside ``workbench.apps.bench`` imports them.
 """
 
 from __future__ import annotations
@@ -41,6 +41,7 @@ GROUPS: dict[str, str | Callable[..., Figures]] = {
     "load": "workbench.apps.bench.load:run",
     "fuzz": "workbench.apps.bench.fuzz:run",
     "batch": "workbench.apps.bench.batch:run",
+    "realism": "workbench.apps.bench.realism:run",
 }
 """Benchmark groups by name; each takes ``log`` and ``quick`` keywords."""
 
@@ -61,6 +62,9 @@ GOALS: dict[str, float] = {
     "ampc_first_move_gap_vs_cvxpy_n.quadrotor_appendage": 0.1,
     "nmpc_step_ms_median.birotor_appendage": 5.0,
     "nmpc_cost_gap_vs_ipopt.birotor_appendage": 0.01,
+    # Turbulence, a noisy sensor and the EKF over the same A-MPC run plain (issue 19).
+    "realism_overhead.ampc.birotor_appendage": 1.5,
+    "realism_overhead.ampc.quadrotor_appendage": 1.5,
     # The 3-D planner (issue 12), per shipped 3-D map.
     **{f"planner3d_graph_ms.{name}": 500.0 for name in ("wall_window", "warehouse",
                                                          "pillar_forest")},

@@ -36,6 +36,7 @@ import models
 from models import ConfigError
 from models.errors import did_you_mean, reject_unknown
 
+from ...engine.metrics import WORLD_SUMMARY
 from ...engine.scenario import Scenario, partner_of, read_file
 from .benefit import BENEFIT_STEP, BENEFIT_SUMMARY, shared_states
 
@@ -67,7 +68,7 @@ def summary_keys(model_name: str) -> tuple[str, ...]:
     per_input = tuple(f"{n}_{s}" for n in spec.input_names for s in ("abs_max", "min"))
     return ("cost_integral", "cost_mean", "cost_horizon_s", "thrust_effort",
             "thrust_effort_sq", "duration_simulated_s") + per_input + (
-        "thrust_total_variation", "bound_excess_deg", "bound_excess_m")
+        "thrust_total_variation", "bound_excess_deg", "bound_excess_m") + WORLD_SUMMARY
 
 
 Point = tuple[Any, ...]
