@@ -215,8 +215,12 @@ class ExtendedKalman(_Filter):
 
     Predict: x̂(k+1|k) = Φ(x̂(k|k), u(k)), one RK4 step of the design model over Ts;
     P(k+1|k) = F P Fᵀ + Γ Q Γᵀ with F, Γ the ZOH of ∂f/∂x and of the rate selection at
-    (x̂(k|k), u(k)). Update (linear sensor): K = P Cᵀ (C P Cᵀ + R)⁻¹, x̂ += K (y − C x̂),
-    P = (I − K C) P (I − K C)ᵀ + K R Kᵀ (Joseph form: stays symmetric positive definite).
+    (x̂(k|k), u(k)), both from one exponential of the block [[A Ts, G Ts], [0, 0]]
+    (``scipy.linalg.expm``: no structural zeros to keep here, unlike the QP's models), the
+    RK4 on plain lists reusing f(x̂, u) from the Jacobian call (thesis-notes R18).
+    Update (linear sensor): K = P Cᵀ (C P Cᵀ + R)⁻¹, x̂ += K (y − C x̂),
+    P = (I − K C) P (I − K C)ᵀ + K R Kᵀ (Joseph form: stays symmetric positive definite),
+    K from one Cholesky solve of the innovation covariance.
 
     The first reading initializes: x̂ = the reading where measured, hover elsewhere;
     P = diag(R where measured, :data:`INITIAL_STD`² elsewhere).
@@ -291,8 +295,7 @@ class ExtendedKalman(_Filter):
         f0, A, _ = self.design.f_and_jacobians(x, u_d)
         n, h = self.n, self.sample_time
         block = self._block
-        block[:n, :n] = A
-        block[:n, :n] *= h
+        np.multiply(A, h, out=block[:n, :n])
         phi = expm(block)  # ZOH of A and of the held acceleration (see the class doc)
         F, Gd = phi[:n, :n], phi[:n, n:]
         self.estimate = np.array(rk4_step(self.design.f_list, x, u_d, h, f0.tolist()))

@@ -96,9 +96,16 @@ def test_bad_input_is_one_line_naming_the_field(case, tmp_path, capsys):
 
 
 def test_a_bad_event_is_named_by_the_real_command_line(tmp_path):
-    from tests.test_cli import workbench
+    import subprocess
+    import sys
+    from pathlib import Path
 
-    p = workbench("run", str(_write(tmp_path, BAD["unknown axis"][0])))
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.run([sys.executable, "-m", "workbench", "run",
+                        str(_write(tmp_path, BAD["unknown axis"][0]))], cwd=root,
+                       capture_output=True, text=True, timeout=300,
+                       env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin",
+                            "PYTHONPATH": str(root)})
     assert p.returncode == 2 and p.stderr.startswith("error: disturbances[1].axis: "), p.stderr
     assert "did you mean" not in p.stderr or "roll" not in p.stderr.split("did you mean")[1]
     assert "pitch (torque)" in p.stderr  # the allowed axes, with what each carries
