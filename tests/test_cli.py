@@ -1,5 +1,6 @@
 """The headless CLI: JSON contract, output files, one-line errors, reproduce, bench."""
 
+import re
 import io
 import json
 import subprocess
@@ -367,7 +368,8 @@ def test_bounds_exceeded_has_one_rule_for_the_line_and_the_table(capsys):
     assert excess["x"] == "0.00200" and excess["theta2"] == "401" and excess["z"] == "0"
     assert excess["theta1"] == "0" and excess["x_dot"] == "—"  # no bound
     assert "input excess beyond bounds: F1 0 N, F2 0 N, tau 123456 N·m" in lines
-    assert not any("e+" in line or "e-0" in line for line in (lines[0], *lines[-2:-1]))
+    exponent = re.compile(r"\d[eE][+-]?\d")
+    assert not any(exponent.search(line) for line in lines), lines  # fixed notation throughout
 
 
 def test_the_readmes_first_command_flies_within_its_bounds(capsys, monkeypatch):

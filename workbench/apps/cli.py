@@ -158,8 +158,19 @@ def _world_lines(result) -> list[str]:
     return lines
 
 
+SUMMARY_FLOOR = 1e-9
+"""A figure of the summary below this magnitude (SI, or degrees) prints as 0: rounding noise
+of a signal that did not move (y, ψ of a quadrotor flying an x step), not a value."""
+
+
 def _fmt(v) -> str:
-    return "—" if v is None else f"{v:.4g}"
+    """A summary figure: 4 significant digits in fixed notation (never an exponent), 0 below
+    :data:`SUMMARY_FLOOR`, — for none."""
+    from ..engine.closed_loop import fixed
+
+    if v is None:
+        return "—"
+    return "0" if abs(v) < SUMMARY_FLOOR else fixed(v, 4)
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
