@@ -3,14 +3,21 @@
 Run ``python -m models.codegen`` after changing a model's ``equations()``; the output in
 ``models/_generated/`` is committed so that importing a model needs no sympy and evaluating
 it costs microseconds. ``tests/test_models.py`` checks the files are up to date.
+
+:func:`generate_c` prints the same expressions (the same common subexpressions) as C99 for
+an exported controller (``workbench export``): f and the exact Jacobians, with the
+parameters as an argument, so that one file serves the plant and the design model. It is
+generated when a controller is exported, not committed.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 from pathlib import Path
 
 import sympy as sp
+from sympy.printing.c import C99CodePrinter
 from sympy.printing.pycode import PythonCodePrinter
 
 MODEL_MODULES = ("birotor", "birotor_appendage", "quadrotor", "quadrotor_appendage")
@@ -34,6 +41,54 @@ class _Printer(PythonCodePrinter):
         return super()._print_Pow(expr, rational=rational)
 
 
+class _CPrinter(C99CodePrinter):
+    """C99 with the clamped square root of :mod:`models.symbolic` and the same products for
+    squares and reciprocals as the Python printer (so that both round alike)."""
+
+    def _print_sqrtp(self, expr):
+        return f"sqrtp({self._print(expr.args[0])})"
+
+    def _print_dsqrtp(self, expr):
+        return f"dsqrtp({self._print(expr.args[0])})"
+
+    def _print_Pow(self, expr, rational=False):
+        base, exp = expr.args
+        if exp == 2:
+            return f"(({self._print(base)})*({self._print(base)}))"
+        if exp == -1:
+            return f"(1.0/({self._print(base)}))"
+        return super()._print_Pow(expr)
+
+
+@functools.lru_cache(maxsize=None)
+def _symbolic(module_name: str):
+    """(spec, states, inputs, params, f) of a model: its sympy equations, derived once per
+    process."""
+    mod = importlib.import_module(f"models.{module_name}")
+    spec = mod.SPEC
+    xs = sp.symbols(spec.state_names)
+    us = sp.symbols(spec.input_names)
+    ps = sp.symbols(spec.eom_params)
+    return spec, xs, us, ps, sp.Matrix(spec.equations())
+
+
+@functools.lru_cache(maxsize=None)
+def _jacobians(module_name: str):
+    """(A, B) = (∂f/∂x, ∂f/∂u) of a model, exact, once per process."""
+    _, xs, us, _, f = _symbolic(module_name)
+    return f.jacobian(xs), f.jacobian(us)
+
+
+@functools.lru_cache(maxsize=None)
+def _cse(module_name: str, with_jacobians: bool):
+    """Common subexpressions of f (and of f, A, B): (substitutions, reduced), once per
+    process (the appendage bi-rotor's take seconds)."""
+    f = _symbolic(module_name)[4]
+    exprs = list(f) + (sum(map(list, _jacobians(module_name)), []) if with_jacobians else [])
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c"), optimizations="basic")
+    return tuple(subs), tuple(reduced)
+
+
 def _names(symbols):
     return ", ".join(str(s) for s in symbols) + ("," if len(symbols) == 1 else "")
 
@@ -48,21 +103,14 @@ def generate(module_name: str) -> str:
     variant ``f_and_jacobians_batch(X, U, p)`` for one model (all without disturbance: the
     equations with a zero wrench, so these hot paths stay as they were), and
     ``f_w(x, u, w, p)``, the derivative under a disturbance wrench w (thesis-notes §16)."""
-    mod = importlib.import_module(f"models.{module_name}")
-    spec = mod.SPEC
-    xs = sp.symbols(spec.state_names)
-    us = sp.symbols(spec.input_names)
-    ps = sp.symbols(spec.eom_params)
+    spec, xs, us, ps, f = _symbolic(module_name)
     ws = disturbance_symbols(spec.disturbance_axes)
-    f = sp.Matrix(spec.equations())
     f_w = sp.Matrix(spec.equations(ws))
-    A = f.jacobian(xs)
-    B = f.jacobian(us)
     printer = _Printer({"fully_qualified_modules": False})
     n, k = len(xs), len(us)
 
-    def body(exprs, out_names):
-        subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("c"), optimizations="basic")
+    def body(cse, out_names):
+        subs, reduced = cse
         lines = [f"    {s} = {printer.doprint(e)}" for s, e in subs]
         for name, group in out_names:
             items = [printer.doprint(e) for e in reduced[group[0]:group[1]]]
@@ -104,7 +152,7 @@ def generate(module_name: str) -> str:
         f"    {_names(us)} = u_",
         f"    {_names(ps)} = p_",
     ]
-    f_lines = body(list(f), [("out", (0, n))])
+    f_lines = body(_cse(module_name, False), [("out", (0, n))])
     jac_header = [
         "    return out",
         "",
@@ -115,8 +163,8 @@ def generate(module_name: str) -> str:
         f"    {_names(us)} = u_",
         f"    {_names(ps)} = p_",
     ]
-    j_lines = body(list(f) + list(A) + list(B),
-                   [("fo", (0, n)), ("Ao", (n, n + n * n)), ("Bo", (n + n * n, n + n * n + n * k))])
+    j_lines = body(_cse(module_name, True), [("fo", (0, n)), ("Ao", (n, n + n * n)),
+                                             ("Bo", (n + n * n, n + n * n + n * k))])
     tail = [
         f"    return np.array(fo), np.array(Ao).reshape({n}, {n}), np.array(Bo).reshape({n}, {k})",
     ]
@@ -136,8 +184,7 @@ def generate(module_name: str) -> str:
         f"    Ao = np.zeros((N, {n}, {n}))",
         f"    Bo = np.zeros((N, {n}, {k}))",
     ]
-    subs, reduced = sp.cse(list(f) + list(A) + list(B), symbols=sp.numbered_symbols("c"),
-                           optimizations="basic")
+    subs, reduced = _cse(module_name, True)
     b_lines = [f"    {s} = {printer.doprint(e)}" for s, e in subs]
     for i in range(n):
         b_lines.append(f"    fo[:, {i}] = {printer.doprint(reduced[i])}")
@@ -161,12 +208,121 @@ def generate(module_name: str) -> str:
         f"    {_names(ws)} = w_",
         f"    {_names(ps)} = p_",
     ]
-    w_lines = body(list(f_w), [("out", (0, n))])
+    w_lines = body(sp.cse(list(f_w), symbols=sp.numbered_symbols("c"), optimizations="basic"),
+                   [("out", (0, n))])
     w_tail = ["    return out", ""]
     header.insert(header.index(f"PARAM_NAMES = {tuple(spec.eom_params)!r}") + 1,
                   f"DISTURBANCE_AXES = {tuple(spec.disturbance_axes)!r}")
     return "\n".join(header + f_lines + jac_header + j_lines + tail + batch_header + b_lines
                       + b_tail + w_header + w_lines + w_tail)
+
+
+C_HEADER = "model.h"
+"""The C files :func:`generate_c` writes: the declarations and ``model.c``."""
+
+
+def generate_c(module_name: str, jacobians: bool = True) -> dict[str, str]:
+    """C99 source of one model's f and exact Jacobians: ``{"model.h": …, "model.c": …}``.
+
+    The same sympy expressions and common subexpressions as :func:`generate` (the
+    undisturbed equations). Functions, all SI, arrays in the model's state / input /
+    parameter orders, matrices row-major::
+
+        void model_f(const double x[MODEL_NX], const double u[MODEL_NU],
+                     const double p[MODEL_NP], double dx[MODEL_NX]);
+        void model_f_and_jacobians(const double x[MODEL_NX], const double u[MODEL_NU],
+                                   const double p[MODEL_NP], double f[MODEL_NX],
+                                   double A[MODEL_NX * MODEL_NX], double B[MODEL_NX * MODEL_NU]);
+
+    The parameters are an argument, so that one file serves the plant and the design model.
+    ``jacobians=False`` leaves out ``model_f_and_jacobians`` (its common subexpressions take
+    seconds to find for the appendage bi-rotor).
+    """
+    spec, xs, us, ps, f = _symbolic(module_name)
+    printer = _CPrinter()
+    n, k, m = len(xs), len(us), len(ps)
+
+    def unpack(symbols, array):
+        return [f"    const double {s} = {array}[{i}];" for i, s in enumerate(symbols)]
+
+    def body(cse, outputs):
+        subs, reduced = cse
+        lines = [f"    const double {s} = {printer.doprint(e)};" for s, e in subs]
+        for name, start, count in outputs:
+            lines += [f"    {name}[{i}] = {printer.doprint(reduced[start + i])};"
+                      for i in range(count)]
+        return lines
+
+    def names(label, values):
+        items = ", ".join(f'"{v}"' for v in values)
+        return f"static const char *const MODEL_{label}_NAMES[] = {{{items}}};"
+
+    guard = "MODEL_H"
+    jacobian_decl = [
+        "/* f(x, u) and its exact Jacobians A = df/dx (NX x NX), B = df/du (NX x NU),",
+        "   row-major. */",
+        "void model_f_and_jacobians(const double x[MODEL_NX], const double u[MODEL_NU],",
+        "                           const double p[MODEL_NP], double f[MODEL_NX],",
+        "                           double A[MODEL_NX * MODEL_NX], double B[MODEL_NX * MODEL_NU]);",
+        "",
+    ]
+    header = "\n".join([
+        f"/* Generated by models/codegen.py from models/{module_name}.py: {spec.title}. */",
+        f"#ifndef {guard}",
+        f"#define {guard}",
+        "",
+        f'#define MODEL_NAME "{spec.name}"',
+        f"#define MODEL_NX {n}",
+        f"#define MODEL_NU {k}",
+        f"#define MODEL_NP {m}",
+        "",
+        "/* Orders of the state, input and parameter vectors (SI: m, rad, m/s, rad/s, N, N·m). */",
+        names("STATE", spec.state_names),
+        names("INPUT", spec.input_names),
+        names("PARAM", spec.eom_params),
+        "",
+        "/* dx = f(x, u) with parameters p. */",
+        "void model_f(const double x[MODEL_NX], const double u[MODEL_NU],",
+        "             const double p[MODEL_NP], double dx[MODEL_NX]);",
+        "",
+        *(jacobian_decl if jacobians else []),
+        f"#endif /* {guard} */",
+        "",
+    ])
+    prologue = unpack(xs, "x_") + unpack(us, "u_") + unpack(ps, "p_")
+    unused = [f"    (void){s};" for s in list(xs) + list(us) + list(ps)]
+
+    def jacobian_src():
+        return [
+            "void model_f_and_jacobians(const double x_[MODEL_NX], const double u_[MODEL_NU],",
+            "                           const double p_[MODEL_NP], double f_[MODEL_NX],",
+            "                           double A_[MODEL_NX * MODEL_NX],",
+            "                           double B_[MODEL_NX * MODEL_NU]) {",
+            *prologue, *unused,
+            *body(_cse(module_name, True),
+                  [("f_", 0, n), ("A_", n, n * n), ("B_", n + n * n, n * k)]),
+            "}",
+            "",
+        ]
+    source = "\n".join([
+        f"/* Generated by models/codegen.py from models/{module_name}.py — do not edit. */",
+        "#include <math.h>",
+        "",
+        f'#include "{C_HEADER}"',
+        "",
+        "/* sqrt of a physically non-negative quantity, clamped (models/symbolic.py). */",
+        "static inline double sqrtp(double v) { return v > 1e-12 ? sqrt(v) : 0.0; }",
+        "static inline double dsqrtp(double v) { return v > 1e-12 ? 0.5 / sqrt(v) : 0.0; }",
+        "",
+        "void model_f(const double x_[MODEL_NX], const double u_[MODEL_NU],",
+        "             const double p_[MODEL_NP], double dx[MODEL_NX]) {",
+        *prologue, *unused,
+        *body(_cse(module_name, False), [("dx", 0, n)]),
+        "}",
+        "",
+        *(jacobian_src() if jacobians else []),
+    ])
+    return {C_HEADER: header, "model.c": source}
 
 
 def main() -> None:

@@ -225,3 +225,41 @@ def test_bad_model_parameters_name_the_field(kwargs, field):
     with pytest.raises(models.ConfigError) as err:
         models.get(name, **kwargs)
     assert err.value.field == field
+
+
+@pytest.mark.parametrize("name", models.NAMES)
+def test_generated_c_evaluates_the_same_f_and_jacobians(name, tmp_path):
+    """models/codegen.py's C (the exported controller's model and plant, ``workbench
+    export``) against the generated Python at random points, through a shared library."""
+    import ctypes
+    import subprocess
+
+    for filename, text in codegen.generate_c(name).items():
+        (tmp_path / filename).write_text(text)
+    lib_path = tmp_path / "libmodel.so"
+    subprocess.run(["cc", "-std=c99", "-pedantic", "-Wall", "-Werror", "-O2", "-shared",
+                    "-fPIC", str(tmp_path / "model.c"), "-o", str(lib_path), "-lm"],
+                   check=True, capture_output=True)
+    lib = ctypes.CDLL(str(lib_path))
+    m = models.get(name, "consistent")
+    n, k = m.n_states, m.n_inputs
+    p = np.array([m.params[key] for key in m.spec.eom_params])
+    vec = ctypes.POINTER(ctypes.c_double)
+
+    def ptr(a):
+        return a.ctypes.data_as(vec)
+
+    for _ in range(20):
+        x, u = random_point(m)
+        f, A, B, dx = np.zeros(n), np.zeros(n * n), np.zeros(n * k), np.zeros(n)
+        lib.model_f_and_jacobians(ptr(x), ptr(u), ptr(p), ptr(f), ptr(A), ptr(B))
+        lib.model_f(ptr(x), ptr(u), ptr(p), ptr(dx))
+        f_py, A_py, B_py = m.f_and_jacobians(x.tolist(), u.tolist())
+        scale = max(1.0, np.abs(A_py).max(), np.abs(B_py).max())
+        np.testing.assert_allclose(f, f_py, rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(dx, m.f(x, u), rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(A.reshape(n, n), A_py, rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(B.reshape(n, k), B_py, rtol=1e-12, atol=1e-12 * scale)
+    header = codegen.generate_c(name)[codegen.C_HEADER]
+    assert f"#define MODEL_NX {n}" in header and ", ".join(f'"{s}"' for s in m.state_names) \
+        in header
