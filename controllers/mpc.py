@@ -51,6 +51,9 @@ weight multiplying its variable divided by a scale factor, inside the square."""
 HARD_FIRST_MAX_ITER = 500
 """OSQP iterations a cold solve's hard-first attempt may take (it needs 40–110)."""
 
+NOT_FINITE_MODEL = "prediction model not finite"
+"""The status of a step whose prediction model is not finite (no QP solved)."""
+
 SQP_MAX_ITER = 10
 """NMPC: at most this many QPs per step."""
 SQP_TOL = 3e-3
@@ -124,7 +127,9 @@ class MPC:
     (``sample_time``, ``step(t, x)``, ``stats()``); ``reset()`` starts a new run. Run-time
     changes, all cheap (vector writes, no refactorization): :meth:`set_reference`,
     :meth:`set_state_bounds`, :meth:`set_input_target`. After a step, ``last_plan`` holds
-    the predicted trajectory of the last successful solve.
+    the predicted trajectory of the last successful solve and ``last_status`` the OSQP
+    status of the step's last QP ("solved", "maximum iterations reached", …; with a
+    prediction model that is not finite, :data:`NOT_FINITE_MODEL`).
 
     Parameters
     ----------
@@ -469,6 +474,7 @@ class MPC:
         self._y: np.ndarray | None = None
         self._age = 0
         self.last_plan: Plan | None = None
+        self.last_status = ""
         self.x_ref = self.qp.x_ref.copy()
         self._record = SolverRecord(self._bounded_names)
         # A fresh OSQP: its adapted ρ and iterates would make a rerun differ.
@@ -499,6 +505,7 @@ class MPC:
         t_model = t_update = t_solve = 0.0
         iters = n_qp = 0
         res = None
+        status = NOT_FINITE_MODEL
         model = predict.model(x, self._u_prev, self._z)
         tb = time.perf_counter()
         t_model += tb - t0
@@ -506,11 +513,12 @@ class MPC:
             if model is not None and not _sane(model):
                 # Far outside the model's domain (e.g. an LTV stage past a singularity): OSQP
                 # would refuse the update and keep its previous matrix, silently.
-                u = self._failed(x, "prediction model not finite")
+                u = self._failed(x, NOT_FINITE_MODEL)
                 break
             warm = None if res is None else (res.x.copy(), res.y.copy())
             res, ok, reason, it, tc = self._solve(x, model, cold and res is None, warm=warm)
             td = time.perf_counter()
+            status = res.info.status
             t_update += tc - tb
             t_solve += td - tc
             iters += it
@@ -526,6 +534,7 @@ class MPC:
                 break
         u = self._clip(u)
         self._u_prev = u
+        self.last_status = status
         self._record.step(model=t_model, update=t_update, solve=t_solve,
                           total=time.perf_counter() - t0, iterations=iters,
                           qps=n_qp if predict.iterative else None)
