@@ -149,7 +149,7 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
                 return main(list(args))
         return call
 
-    from workbench.apps import cli, plan_cli, server
+    from workbench.apps import cli, export_cli, plan_cli, server
 
     def lost_cluster():
         from workbench.batch import jobs
@@ -184,14 +184,17 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
         ("plan", 2): lambda: main(["plan", "thesis", "--monte-carlo", "0"]),
         ("plan", 3): lambda: main(["plan", "thesis", "--time-limit", "1"]),
         ("serve", 2): lambda: main(["serve", "--port", "-1"]),
+        ("export", 0): lambda: main(["export", str(scenario), "--out", str(tmp_path / "c")]),
+        ("export", 2): lambda: main(["export", str(scenario), "--out", str(scenario)]),
     }
     # 1 and 130 of every other command: main's one mapping of a crash and of Ctrl-C.
     commands = {"run": (cli, "_cmd_run"), "reproduce": (cli, "_cmd_reproduce"),
                 "bench": (cli, "_cmd_bench"), "regress": (cli, "_cmd_regress"),
                 "plan": (plan_cli, "_cmd_plan"), "serve": (server, "_cmd_serve"),
-                "sweep": (cli, "_cmd_sweep")}
+                "sweep": (cli, "_cmd_sweep"), "export": (export_cli, "_cmd_export")}
     args = {"run": ["tiny"], "reproduce": ["--list"], "bench": [], "regress": ["x"],
-            "plan": ["thesis"], "serve": [], "sweep": ["x", "--out", "y"]}
+            "plan": ["thesis"], "serve": [], "sweep": ["x", "--out", "y"],
+            "export": ["tiny", "--out", "y"]}
     for command, (module, name) in commands.items():
         cases.setdefault((command, 1), raising(module, name, RuntimeError("a bug"), command,
                                                *args[command]))

@@ -1,4 +1,4 @@
-"""``workbench`` command line: run, reproduce, bench, serve, plan, sweep, regress.
+"""``workbench`` command line: run, reproduce, bench, serve, plan, sweep, regress, export.
 
 Bad input ends in one line ``error: <field>: <what is allowed>`` and exit status 2.
 """
@@ -41,6 +41,7 @@ EXIT_CODES: dict[str, dict[int, str]] = {
     "plan": {0: "the flight reached the goal (a Monte Carlo batch: it ran)", 1: INTERNAL,
              2: BAD_INPUT, 3: "the flight did not reach the goal (the result still prints, "
                               "with its status and reason)", 130: INTERRUPTED},
+    "export": {0: "the C controller is written", 1: INTERNAL, 2: BAD_INPUT, 130: INTERRUPTED},
     "serve": {0: "stopped by Ctrl-C or SIGTERM", 1: INTERNAL, 2: BAD_INPUT,
               130: "interrupted while starting (Ctrl-C)"},
 }
@@ -248,6 +249,7 @@ def _add_runner_options(p: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     # Every sub-command is part of the package: a module that fails to import is a broken
     # installation and must say so (main), not vanish from the choices.
+    from .export_cli import add_export_parser
     from .plan_cli import add_plan_parser
     from .server import add_serve_parser
 
@@ -309,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_serve_parser(sub)
     add_plan_parser(sub)
+    add_export_parser(sub)
     for name, command in sub.choices.items():
         command.epilog = exit_epilog(name)
     return p
