@@ -12,8 +12,8 @@ named in ``bench_missing_extras`` with the package, its extra and the command th
 it (:func:`install_command`), and so is it in the log.
 
 The groups live one module each in this package (``dynamics``, ``lqr``, ``mpc``,
-``planner``, ``gui``, ``load``, ``fuzz``; ``probe`` is the websocket client the load group
-drives the server with) and are imported only when they run: nothing outside
+``planner``, ``gui``, ``load``, ``fuzz``, ``batch``, ``export``; ``probe`` is the websocket
+client the load group drives the server with) and are imported only when they run: nothing outside
 ``workbench.apps.bench`` imports them.
 """
 
@@ -48,18 +48,20 @@ GROUPS: dict[str, str | Callable[..., Figures]] = {
     "load": "workbench.apps.bench.load:run",
     "fuzz": "workbench.apps.bench.fuzz:run",
     "batch": "workbench.apps.bench.batch:run",
+    "export": "workbench.apps.bench.export:run",
 }
 """Benchmark groups by name; each takes ``log`` and ``quick`` keywords."""
 
 GOALS: dict[str, float] = {
     "memory_growth_ratio": 1.10,  # README: server + workers grow ≤ 10 % from 100 to 1000 re-runs
     # MPC on the large-tilt scenario (θ(0) = 30°, unit step in x): speed with its quality.
-    "ampc_step_ms_median.birotor_appendage": 0.5,
-    "ampc_step_ms_median.quadrotor_appendage": 1.0,
-    "ampc_step_ms_p99.birotor_appendage": 3.0,
-    "ampc_step_ms_p99.quadrotor_appendage": 3.0,
-    "ampc_step_ms_max.birotor_appendage": 10.0,  # a fifth of Ts
+    # The step-time goals are ratios within the run (the team's decision, issue 21), so that
+    # a slower CPU does not miss a goal that holds: the worst step within a fifth of Ts, the
+    # p99 within 5× the median; the median's own figure is kept, without a goal.
+    "ampc_step_ms_max.birotor_appendage": 10.0,  # a fifth of Ts = 0.05 s
     "ampc_step_ms_max.quadrotor_appendage": 10.0,
+    "ampc_step_p99_over_median.birotor_appendage": 5.0,
+    "ampc_step_p99_over_median.quadrotor_appendage": 5.0,
     "ampc_bound_excess_deg.birotor_appendage": 0.5,
     "ampc_bound_excess_deg.quadrotor_appendage": 0.5,
     "ampc_thrust_tv_n.birotor_appendage": 30.0,
@@ -75,11 +77,18 @@ GOALS: dict[str, float] = {
 """Upper bounds the README promises: a figure above its bound is counted as missed."""
 
 GOALS_AT_LEAST: dict[str, float] = {
+    "ampc_speedup_vs_cvxpy_dpp.birotor_appendage": 5.0,  # the same QP, cvxpy with Parameters
+    "ampc_speedup_vs_cvxpy_dpp.quadrotor_appendage": 5.0,
     "nmpc_speedup_vs_ipopt.birotor_appendage": 10.0,
     "sweep_speedup.2_vs_1": 1.7,  # the batch runner: 2 processes against 1, same study
     "sweep_dask_vs_local.2": 0.75,  # a LocalCluster of 2 workers against the local pool
     **{f"planner3d_flight_rtf.{name}": 5.0 for name in ("wall_window", "warehouse",
                                                          "pillar_forest")},
+    # The exported C step against our Python step of the same scenario, same run (issue 21).
+    "export_c_speedup_vs_python.mpc.birotor_appendage": 3.0,
+    "export_c_speedup_vs_python.mpc.quadrotor_appendage": 3.0,
+    "export_c_speedup_vs_python.ampc.birotor_appendage": 2.0,
+    "export_c_speedup_vs_python.ampc.quadrotor_appendage": 2.0,
 }
 """Lower bounds: a figure below its bound is counted as missed."""
 

@@ -226,7 +226,9 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
     -------
     dict str -> float
         Per mode (``mpc``, ``ampc``[, ``ampc_ltv``]): ``<mode>_step_ms_median``, ``_p99``,
-        ``_max``, ``<mode>_bound_excess_deg``, ``<mode>_thrust_tv_n``, ``<mode>_failures``;
+        ``_max``, ``<mode>_step_p99_over_median`` (the tail against the median of the same
+        run, a ratio that holds on any CPU), ``<mode>_bound_excess_deg``,
+        ``<mode>_thrust_tv_n``, ``<mode>_failures``;
         for A-MPC also ``ampc_speedup_vs_cvxpy_dpp`` (the headline: cvxpy with Parameters,
         built once), ``ampc_speedup_vs_baseline`` (cvxpy rebuilt every step),
         ``ampc_first_move_gap_vs_cvxpy_n`` (largest |first move − cvxpy's| over the replayed
@@ -257,6 +259,9 @@ def bench_mpc(model_name: str, *, steps: int = 200, baseline_steps: int = 20,
                                ("thrust_tv_n", q["thrust_tv_n"]),
                                ("failures", st["failures"])):
                 out[f"{mode}_{key}.{model_name}"] = math.nan if value is None else float(value)
+            median, p99 = st["step_ms_median"], st["step_ms_p99"]
+            out[f"{mode}_step_p99_over_median.{model_name}"] = (
+                math.nan if not median or p99 is None else p99 / median)
             if run.status != "ok":
                 out[f"{mode}_step_ms_median.{model_name}"] = math.nan  # not a valid figure
             if mode == "ampc":
