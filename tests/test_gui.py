@@ -242,6 +242,42 @@ def test_newest_request_wins_and_cancels_the_running_one():
         w.stop()
 
 
+def test_export_c_controller_downloads_the_folder_workbench_export_writes(session, tmp_path,
+                                                                        monkeypatch, capsys):
+    import io
+    import zipfile
+
+    session.panels.vehicle.controller.value = "MPC"
+    assert session.wait_idle(60) and session.result.scenario.controller == "mpc"
+    sent = []
+    monkeypatch.setattr(session, "download", lambda name, content: sent.append((name, content)))
+    session.panels.files.export_c.value = True  # the button, as a browser's click
+    ((name, content),) = sent
+    assert name == "workbench-birotor_appendage-mpc-c.zip" and "exported the C" in session.message
+    zipped = zipfile.ZipFile(io.BytesIO(content))
+    stem = "birotor_appendage-mpc-c/"
+    files = {n[len(stem):]: zipped.read(n) for n in zipped.namelist()}
+    assert all(n.startswith(stem) for n in zipped.namelist())
+    # The same folder as `workbench export` of the session's own JSON export writes.
+    doc = tmp_path / "session.json"
+    doc.write_text(session.export_json())
+    assert cli.main(["export", str(doc), "--out", str(tmp_path / "cli"), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert sorted(files) == info["files"]
+    for same in ("controller.c", "controller.h", "controller_data.c", "scenario.toml",
+                 "Makefile", "README.md", "closed_loop.c"):
+        assert files[same] == (tmp_path / "cli" / same).read_bytes(), same
+
+    before = json.dumps(session.settings.to_dict(), sort_keys=True)
+    session.panels.vehicle.controller.value = "NMPC"  # not exportable: said, settings kept
+    assert session.wait_idle(60)
+    sent.clear()
+    kept = json.dumps(session.settings.to_dict(), sort_keys=True)
+    session.panels.files.export_c.value = True
+    assert not sent and session.message.startswith("controller: 'nmpc' cannot be exported")
+    assert json.dumps(session.settings.to_dict(), sort_keys=True) == kept != before
+
+
 def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, session, tmp_path,
                                                                     capsys):
     session.panels.weights.q["theta1"].value = 0.5

@@ -156,7 +156,8 @@ class Commands(Protocol):
         refused."""
 
     def export(self, kind: str) -> None:
-        """Send the browser a file: "json" (settings + results) or "toml" (scenario)."""
+        """Send the browser a file: "json" (settings + results), "toml" (scenario) or "c"
+        (the scenario's controller as C: ``workbench export``'s folder, zipped)."""
 
     def import_file(self, name: Any, content: Any) -> bool:
         """Load an uploaded file (checked first); False, with a message, if refused."""

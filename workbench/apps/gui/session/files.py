@@ -1,12 +1,16 @@
 """A session's files and presets (:class:`FilesPart`): a ``workbench reproduce`` case
 loaded as the scenario, the session document exported (settings, last good results, the
-last design study: ``workbench run`` accepts it unchanged) or the scenario as TOML, and a
-file imported back (checked first; refused with a message naming the field, everything
-kept)."""
+last design study: ``workbench run`` accepts it unchanged), the scenario as TOML or its
+controller as C (``workbench export``'s folder as a zip), and a file imported back (checked
+first; refused with a message naming the field, everything kept)."""
 
 from __future__ import annotations
 
 import copy
+import io
+import tempfile
+import zipfile
+from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from models import ConfigError
@@ -55,18 +59,41 @@ class FilesPart(SessionBase):
         with self.lock:
             return Scenario.from_dict(self.settings.scenario_copy()).to_toml()
 
+    def export_c(self) -> tuple[str, bytes]:
+        """The scenario's controller as C: (file name, the zip of the folder ``workbench
+        export`` writes for it, under a folder of that name)."""
+        from ...export import export_scenario  # sympy, when an export is asked for
+
+        with self.lock:
+            scn = Scenario.from_dict(self.settings.scenario_copy())
+        stem = f"{scn.model}-{scn.controller}-c"
+        with tempfile.TemporaryDirectory(prefix="workbench-export-") as tmp:
+            info = export_scenario(scn, Path(tmp) / stem)
+            buf = io.BytesIO()
+            with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z:
+                for name in info["files"]:
+                    z.write(Path(info["out"]) / name, f"{stem}/{name}")
+        return f"workbench-{stem}.zip", buf.getvalue()
+
     def export(self, kind: str) -> None:
-        """Send the browser a file: "json" (settings + results) or "toml" (scenario)."""
+        """Send the browser a file: "json" (settings + results), "toml" (scenario) or "c"
+        (:meth:`export_c`); a refusal is a message naming the field, settings kept."""
         try:
             if kind == "toml":
-                name, text = "workbench-scenario.toml", self.export_toml()
+                name, content = "workbench-scenario.toml", self.export_toml()
+            elif kind == "c":
+                name, content = self.export_c()
             else:
-                name, text = "workbench-session.json", self.export_json()
+                name, content = "workbench-session.json", self.export_json()
         except Exception as exc:
             with self.lock:
                 self.show_message(describe_error(exc), level="error")
             return
-        self.download(name, text)
+        self.download(name, content)
+        if kind == "c":
+            with self.lock:
+                self.show_message(f"exported the C controller: {name} (build it with make; "
+                                  "its README.md says how to fly it)")
 
     def import_file(self, name: Any, content: Any) -> bool:
         """The Import button: size, UTF-8 and JSON syntax are checked before the file is
@@ -123,9 +150,10 @@ class FilesPart(SessionBase):
             self.cancel_planner()
             self.planner_request("graph", show=False)
 
-    def download(self, filename: str, content: str) -> None:
+    def download(self, filename: str, content: str | bytes) -> None:
         if self.client is not None:
-            self.client.send_file_download(filename, content.encode("utf-8"))
+            data = content.encode("utf-8") if isinstance(content, str) else content
+            self.client.send_file_download(filename, data)
 
 
 def _same_scenario(scenario: Mapping[str, Any], result: engine.Result) -> bool:
