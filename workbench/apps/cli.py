@@ -44,6 +44,11 @@ EXIT_CODES: dict[str, dict[int, str]] = {
     "export": {0: "the C controller is written", 1: INTERNAL, 2: BAD_INPUT, 130: INTERRUPTED},
     "serve": {0: "stopped by Ctrl-C or SIGTERM", 1: INTERNAL, 2: BAD_INPUT,
               130: "interrupted while starting (Ctrl-C)"},
+    "lesson": {0: "the lesson checks (and its handout is written, or the list printed)",
+               1: INTERNAL, 2: "bad input (the step and the field are named, before anything "
+               "runs)", 3: "a step's run did not end ok (a run diverged or failed, a flight "
+               "missed its goal): the handout is still written and says so",
+               130: INTERRUPTED},
 }
 """Exit status → what it means, per command."""
 
@@ -250,6 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     # Every sub-command is part of the package: a module that fails to import is a broken
     # installation and must say so (main), not vanish from the choices.
     from .export_cli import add_export_parser
+    from .lesson_cli import add_lesson_parser
     from .plan_cli import add_plan_parser
     from .server import add_serve_parser
 
@@ -312,6 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_serve_parser(sub)
     add_plan_parser(sub)
     add_export_parser(sub)
+    add_lesson_parser(sub)
     for name, command in sub.choices.items():
         command.epilog = exit_epilog(name)
     return p
@@ -332,7 +339,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except ConfigError as exc:
-        print(f"error: {exc.field}: {exc.message}", file=sys.stderr)
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
