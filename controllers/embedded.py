@@ -83,7 +83,8 @@ def mpc_data(ctrl: MPC) -> dict[str, Any]:
         "pos_Bd": copy(qp._pos_Bd), "fac_Bd": copy(qp._fac_Bd),
         "shift_z": copy(qp._shift_z), "shift_y": copy(qp._shift_y),
         "trim_offset": copy(ctrl._trim_offset),
-        "design_params": tuple(ctrl.design._p),
+        "design_params": tuple(float(ctrl.design.params[key])
+                               for key in ctrl.design.spec.eom_params),
         "settings": dict(ctrl.solver_settings),
         "cold_settings": dict(ctrl._cold_settings),
         "warm_settings": dict(ctrl._warm_settings),

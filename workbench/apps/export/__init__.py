@@ -113,14 +113,15 @@ def export_scenario(scn: Scenario, out: str | Path) -> dict[str, Any]:
     files: dict[str, str] = dict(codegen.generate_c(s.model.name, jacobians=kind == "ampc"))
     problem: dict[str, Any] = {"n_states": s.model.n_states, "n_inputs": s.model.n_inputs,
                                "sample_time": s.controller.sample_time}
+    shutil.rmtree(out / "osqp", ignore_errors=True)  # an earlier export's solver
+    settings = None
     if kind == "lqr":
         data = _lqr_data(s)
         lib = ["controller.o", "controller_data.o"]
         files["controller.c"] = template("controller_lqr.c")
     else:
-        data, problem_mpc = _mpc_data(s)
+        data, problem_mpc, settings = _mpc_data(s)
         problem.update(problem_mpc)
-        shutil.rmtree(out / "osqp", ignore_errors=True)
         write_solver(s.controller, str(out / "osqp"), SOLVER_PARAMETERS[kind])
         for extra in ("emosqp.c", "Makefile"):  # OSQP's own example: the Makefile here builds
             (out / "osqp" / extra).unlink(missing_ok=True)
@@ -143,11 +144,11 @@ def export_scenario(scn: Scenario, out: str | Path) -> dict[str, Any]:
         "Makefile", LIB_OBJS=" ".join(lib), EXAMPLE_OBJS=" ".join(["closed_loop.o"] + example),
         OSQP="1" if kind != "lqr" else "0")
     files["scenario.toml"] = scn.to_toml()
-    files["README.md"] = _readme(s, problem)
+    files["README.md"] = _readme(s, problem, settings)
     for name, text in files.items():
         (out / name).write_text(text, encoding="utf-8")
-    written = sorted(str(p.relative_to(out)) for p in out.rglob("*")
-                     if p.is_file() and (p.name in files or "osqp" in p.parts))
+    written = sorted([*files, *(str(p.relative_to(out)) for p in (out / "osqp").rglob("*")
+                                if p.is_file())])
     return {"out": str(out), "model": s.model.name, "preset": s.model.preset,
             "controller": kind, "files": written, "problem": problem}
 
@@ -169,7 +170,9 @@ def _lqr_data(s: Setup) -> c.DataFile:
     return data
 
 
-def _mpc_data(s: Setup) -> tuple[c.DataFile, dict[str, Any]]:
+def _mpc_data(s: Setup) -> tuple[c.DataFile, dict[str, Any], dict[str, Any]]:
+    """The step's numbers as C, the problem's size for ``--json``, and the OSQP settings
+    (warm and cold) for the README."""
     d = mpc_data(s.controller)
     data = _common(s, f"The {d['mode']} step's numbers, read from controllers/mpc.py's MPC.")
     off = d["offsets"]
@@ -233,7 +236,7 @@ def _mpc_data(s: Setup) -> tuple[c.DataFile, dict[str, Any]]:
                "soft_states": [s.model.state_names[i] for i, soft in zip(d["bounded"], d["soft"])
                                if soft],
                "rate_limited_inputs": [s.model.input_names[i] for i in d["rate_inputs"]]}
-    return data, problem
+    return data, problem, {"warm": d["settings"], "cold": d["cold_settings"]}
 
 
 def _scenario_data(s: Setup) -> str:
@@ -309,7 +312,7 @@ again it restores the QP's data and OSQP's initial ρ (its closest equivalent: O
 embedded workspace cannot be set up anew)."""
 
 
-def _readme(s: Setup, problem: dict[str, Any]) -> str:
+def _readme(s: Setup, problem: dict[str, Any], settings: dict[str, Any] | None) -> str:
     m, kind = s.model, s.scenario.controller
     orders = "\n".join([f"| x, ref | {', '.join(m.state_names)} |",
                         f"| u | {', '.join(m.input_names)} |"])
@@ -328,10 +331,9 @@ def _readme(s: Setup, problem: dict[str, Any]) -> str:
                 f"`{problem['osqp_parameters']}`.")
         step = ("OSQP's status of the step's last QP: 1 solved, 2 solved inaccurate (both "
                 "used); anything else means the step applied a fallback")
-        st = s.controller.solver_settings
-        cold = mpc_data(s.controller)["cold_settings"]
-        details = (_MPC_DETAILS.replace("@EPS@", f"{st['eps_abs']:g}")
-                   .replace("@MAX_ITER@", str(st["max_iter"]))
+        warm, cold = settings["warm"], settings["cold"]
+        details = (_MPC_DETAILS.replace("@EPS@", f"{warm['eps_abs']:g}")
+                   .replace("@MAX_ITER@", str(warm["max_iter"]))
                    .replace("@COLD_MAX_ITER@", str(cold["max_iter"])))
         ref = ("The MPC holds it over the horizon (a set point); a reference that differs from "
                "the last step's rewrites the cost's linear term (cheap, no refactorization).")
