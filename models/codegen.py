@@ -24,12 +24,18 @@ MODEL_MODULES = ("birotor", "birotor_appendage", "quadrotor", "quadrotor_appenda
 OUT_DIR = Path(__file__).with_name("_generated")
 
 
-class _Printer(PythonCodePrinter):
+class _Products:
+    """What the Python and the C printers share: the clamped square root of
+    :mod:`models.symbolic` (``sqrtp``, ``dsqrtp`` after ``helper``), squares and reciprocals
+    as products, so that both languages round alike."""
+
+    helper = ""
+
     def _print_sqrtp(self, expr):
-        return f"_sqrtp({self._print(expr.args[0])})"
+        return f"{self.helper}sqrtp({self._print(expr.args[0])})"
 
     def _print_dsqrtp(self, expr):
-        return f"_dsqrtp({self._print(expr.args[0])})"
+        return f"{self.helper}dsqrtp({self._print(expr.args[0])})"
 
     def _print_Pow(self, expr, rational=False):
         base, exp = expr.args
@@ -38,26 +44,21 @@ class _Printer(PythonCodePrinter):
             return f"(({self._print(base)})*({self._print(base)}))"
         if exp == -1:
             return f"(1.0/({self._print(base)}))"
-        return super()._print_Pow(expr, rational=rational)
+        return self._other_power(expr, rational)
 
 
-class _CPrinter(C99CodePrinter):
-    """C99 with the clamped square root of :mod:`models.symbolic` and the same products for
-    squares and reciprocals as the Python printer (so that both round alike)."""
+class _Printer(_Products, PythonCodePrinter):
+    helper = "_"
 
-    def _print_sqrtp(self, expr):
-        return f"sqrtp({self._print(expr.args[0])})"
+    def _other_power(self, expr, rational):
+        return PythonCodePrinter._print_Pow(self, expr, rational=rational)
 
-    def _print_dsqrtp(self, expr):
-        return f"dsqrtp({self._print(expr.args[0])})"
 
-    def _print_Pow(self, expr, rational=False):
-        base, exp = expr.args
-        if exp == 2:
-            return f"(({self._print(base)})*({self._print(base)}))"
-        if exp == -1:
-            return f"(1.0/({self._print(base)}))"
-        return super()._print_Pow(expr)
+class _CPrinter(_Products, C99CodePrinter):
+    """C99, with :class:`_Products`' functions."""
+
+    def _other_power(self, expr, rational):
+        return C99CodePrinter._print_Pow(self, expr)
 
 
 @functools.lru_cache(maxsize=None)
