@@ -313,18 +313,24 @@ def test_out_that_is_a_file_exits_2_naming_out(tmp_path):
     assert code == 2 and err.startswith("error: --out: "), err
 
 
-def test_a_previewed_or_moving_reference_is_refused_naming_the_key():
-    # Scenario files gain [mpc] preview and reference tables on another branch: until the
-    # export takes the reference over the horizon it refuses them, naming the key.
-    preview = Scenario(model="birotor_appendage", controller="mpc", mpc={"preview": True})
-    with pytest.raises(ConfigError) as err:
-        check_exportable(preview)
-    assert err.value.field == "mpc.preview"
-    table = Scenario(model="birotor_appendage", controller="lqr",
+def test_a_moving_reference_or_a_world_setting_is_refused_naming_the_key():
+    # Scenario files gain moving references (previewed over the MPC horizon), disturbances,
+    # sensor noise, an estimator and plant parameters on another branch: until the export
+    # carries them it refuses them, naming the key.
+    table = Scenario(model="birotor_appendage", controller="mpc",
                      reference={"x": {"t": [0, 1], "value": [0, 1]}})
     with pytest.raises(ConfigError) as err:
         check_exportable(table)
-    assert err.value.field == "reference.x"
+    assert err.value.field == "reference.x" and "moving reference" in err.value.message
+    for key, value in (("disturbances", [{"kind": "gust"}]), ("noise", {"x": 0.01}),
+                       ("estimator", {"kind": "kalman"}), ("plant_params", {"m": 0.2})):
+        scn = Scenario(model="birotor_appendage", controller="ampc")
+        setattr(scn, key, value)
+        with pytest.raises(ConfigError) as err:
+            check_exportable(scn)
+        assert err.value.field == key
+    check_exportable(Scenario(model="birotor_appendage", controller="ampc",
+                              reference={"x": 1.0}))  # a set point exports
 
 
 def test_a_browser_export_is_accepted_as_the_scenario(tmp_path):

@@ -53,6 +53,14 @@ LAW_STEP = 1e-3
 
 _TEMPLATES = importlib.resources.files(__package__).joinpath("templates")
 
+_NOT_EXPORTED = {
+    "disturbances": "the example's plant has no disturbance schedule",
+    "noise": "the exported step reads the state it is given (no sensor, no estimator)",
+    "estimator": "the exported step reads the state it is given (no sensor, no estimator)",
+    "plant_params": "the example's plant is the controller's model",
+}
+"""Scenario settings the C export does not carry (yet), with why."""
+
 
 def template(name: str, **values: Any) -> str:
     """A file of ``templates/`` with every ``@KEY@`` replaced by ``values[KEY]``."""
@@ -70,15 +78,15 @@ def check_exportable(scn: Scenario) -> None:
     if scn.controller not in EXPORTABLE:
         raise ConfigError("controller", f"{scn.controller!r} cannot be exported to C; "
                           f"allowed: {', '.join(EXPORTABLE)}")
-    if scn.mpc.get("preview"):
-        raise ConfigError("mpc.preview", "a reference previewed over the horizon cannot be "
-                          "exported yet (the exported step takes one reference, held over "
-                          "the horizon); export without preview")
     for name, value in scn.reference.items():
         if not isinstance(value, (int, float)):
             raise ConfigError(f"reference.{name}", "a moving reference (a table or a "
-                              "trajectory) cannot be exported yet: the closed-loop example "
-                              "flies a set point; give a number")
+                              "trajectory, previewed over the MPC horizon) cannot be exported "
+                              "yet: the exported step takes one reference per call and the "
+                              "example flies a set point; give a number")
+    for key, why in _NOT_EXPORTED.items():
+        if getattr(scn, key, None):  # scenario tables of the engine's world (issue 19)
+            raise ConfigError(key, f"cannot be exported yet: {why}; export without it")
     if scn.params.get("joint_stop"):
         raise ConfigError("params.joint_stop", "the exported closed-loop example's plant has "
                           "no joint stops, so it would not fly what `workbench run` flies; "
