@@ -17,6 +17,7 @@ import numpy as np
 from .lqr import LQR
 from .mpc import HARD_FIRST_MAX_ITER, MPC
 from .prediction import _C12, _PS, _PS_DIAG
+from .reference import Reference
 
 
 def lqr_data(ctrl: LQR) -> dict[str, Any]:
@@ -32,6 +33,8 @@ def mpc_data(ctrl: MPC) -> dict[str, Any]:
     Keys
     ----
     mode, Ts, Np, Nc, n, k, nb, nr, n_var, n_con, nnz_A : the sizes
+    tracking, preview : whether each step is handed a moving reference, and whether over
+        the horizon (r(k+1) … r(k+Np)) or held (r(k) at every stage)
     offsets : dict of the layout's variable and row offsets (``ix``, ``iu``, ``ie``,
         ``r_dyn``, ``r_u``, ``r_du``, ``r_lo``, ``r_hi``, ``r_eps``)
     bounded, rate_inputs : state / input indices with bound / rate rows
@@ -62,7 +65,10 @@ def mpc_data(ctrl: MPC) -> dict[str, Any]:
     Ad_h, Bd_h, dd_h = ctrl._hover
     copy = np.array
     return {
-        "mode": ctrl.mode, "Ts": ctrl.sample_time, "Np": L.Np, "Nc": L.Nc, "n": L.n, "k": L.k,
+        "mode": ctrl.mode, "Ts": ctrl.sample_time,
+        "tracking": ctrl.tracking is not None,
+        "preview": ctrl.tracking is not None and ctrl.preview,
+        "Np": L.Np, "Nc": L.Nc, "n": L.n, "k": L.k,
         "nb": L.nb, "nr": L.nr, "n_var": L.n_var, "n_con": L.n_con, "nnz_A": int(qp.A.nnz),
         "offsets": {name: getattr(L, name) for name in
                     ("ix", "iu", "ie", "r_dyn", "r_u", "r_du", "r_lo", "r_hi", "r_eps")},
@@ -96,6 +102,16 @@ def mpc_data(ctrl: MPC) -> dict[str, Any]:
 
 
 
+def reference_data(ref: Reference) -> dict[str, Any]:
+    """r(t) of :meth:`controllers.reference.Reference.at` as arrays: ``base`` (n,), ``tables``
+    [(state index, t (m,), value (m,))] interpolated linearly and held beyond the ends,
+    ``slopes`` [(state index, t (m,), slope (m − 1,))] piecewise constant from each
+    breakpoint, 0 beyond the ends (the derived rates); ``moving``."""
+    return {"base": ref.base.copy(), "moving": ref.moving,
+            "tables": [(i, t.copy(), v.copy()) for i, t, v in ref._tables],
+            "slopes": [(i, t.copy(), v.copy()) for i, t, v in ref._slopes]}
+
+
 def write_solver(ctrl: MPC, folder: str, parameters: str) -> None:
     """OSQP's generated C of the controller's QP into ``folder`` (its sources, ``inc/``,
     ``src/``, and ``ctrl_workspace.c/.h``: the problem data and solver state as set up),
@@ -107,4 +123,4 @@ def write_solver(ctrl: MPC, folder: str, parameters: str) -> None:
                          force_rewrite=True, compile=False)
 
 
-__all__ = ["lqr_data", "mpc_data", "write_solver"]
+__all__ = ["lqr_data", "mpc_data", "reference_data", "write_solver"]

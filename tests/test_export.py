@@ -1,10 +1,11 @@
 """``workbench export``: the C controller flies what Python flies (issue 21).
 
-For P2 and Q2 with LQR, MPC and A-MPC, each exported once (the module's fixture): ``make``
-builds it, ``closed_loop`` flies the scenario on the plant in C, and its every sample is
-compared with the engine's run of the same scenario file (``workbench run``): positions within
-1e-3 m, angles within 0.1°, inputs within 1e-2 N (N·m), every step's QP status equal. The
-first A-MPC QP's plan agrees with the Python QP's solution; the step allocates nothing.
+For P2 and Q2 with LQR, MPC and A-MPC, and three moving references (previewed, held, followed
+by an LQR on a mismatched plant), each exported once (the module's fixture): ``make`` builds
+it, ``closed_loop`` flies the scenario on the plant in C, and its every sample is compared
+with the engine's run of the same scenario file (``workbench run``): positions within 1e-3 m,
+angles within 0.1°, inputs within 1e-2 N (N·m), every step's QP status equal. The first A-MPC
+QP's plan agrees with the Python QP's solution; the step allocates nothing.
 gcc and make are on these machines (``scripts/test.sh`` installs build-essential).
 """
 
@@ -39,19 +40,32 @@ WEIGHTS = {  # LQR: the browser's weights (the first-approach ones leave Q2's ra
                             "R": [1, 1, 1, 1, 0.01, 0.01]},
 }
 CASES = [(model, controller) for model in WEIGHTS for controller in EXPORTABLE]
+MOVING = {
+    # A moving reference: previewed over the A-MPC horizon (the step takes 1 + Np rows),
+    # held by the MPC (`preview = false`), followed by a continuous LQR on a plant heavier than
+    # its model ([plant_params]).
+    ("birotor_appendage", "ampc", "previewed"): '[reference]\ntrajectory = "ramp"\n',
+    ("quadrotor_appendage", "mpc", "held"): ("[mpc]\npreview = false\n\n[reference]\n"
+                                             "x = { t = [0, 1, 4], value = [0, 0, 1.5] }\n"),
+    ("birotor_appendage", "lqr", "plant_params"): ('[reference]\ntrajectory = "ramp"\n\n'
+                                                   "[plant_params]\nm = 0.2\n"),
+}
+ALL = CASES + list(MOVING)
 
 POSITION_TOL = 1e-3  # m
 ANGLE_TOL = math.radians(0.1)
 INPUT_TOL = 1e-2  # N, N·m
 
 
-def scenario_text(model: str, controller: str) -> str:
+def scenario_text(model: str, controller: str, world: str | None = None) -> str:
+    """A 30° tilt and a unit step in x, or (``world``) a 10° tilt and a moving reference."""
     pitch = "theta1" if model.startswith("birotor") else "theta"
     lines = [f'model = "{model}"', f'controller = "{controller}"', f"duration = {DURATION}",
-             "", "[initial]", f"{pitch} = 30.0", "", "[reference]", "x = 1.0"]
+             "", "[initial]", f"{pitch} = {10.0 if world else 30.0}", ""]
     if controller == "lqr":
         w = WEIGHTS[model]
-        lines += ["", "[weights]", f"Q = {w['Q']}", f"R = {w['R']}"]
+        lines += ["[weights]", f"Q = {w['Q']}", f"R = {w['R']}", ""]
+    lines += [MOVING[model, controller, world]] if world else ["[reference]", "x = 1.0"]
     return "\n".join(lines) + "\n"
 
 
@@ -84,23 +98,25 @@ def exports(tmp_path_factory):
     assert not missing_tools(), "gcc and make are needed (scripts/test.sh installs them)"
     root = tmp_path_factory.mktemp("export")
     cases = {}
-    for model, controller in CASES:
-        path = root / f"{model}_{controller}.toml"
-        path.write_text(scenario_text(model, controller))
-        out = root / f"{model}_{controller}"
+    for case in ALL:
+        name = "_".join(case)
+        path = root / f"{name}.toml"
+        path.write_text(scenario_text(*case))
+        out = root / name
         code, stdout, stderr = _cli("export", str(path), "--out", str(out), "--json")
         assert code == 0, stderr
         build(out)
         result, statuses = python_run(path)
-        cases[model, controller] = {"path": path, "out": out, "info": json.loads(stdout),
+        cases[case] = {"path": path, "out": out, "info": json.loads(stdout),
                                     "flight": fly(out), "python": result,
                                     "statuses": statuses}
     return cases
 
 
-@pytest.mark.parametrize("model,controller", CASES)
-def test_closed_loop_in_c_flies_what_workbench_run_flies(exports, model, controller):
-    case = exports[model, controller]
+@pytest.mark.slow  # builds and flies nine exports (the module fixture)
+@pytest.mark.parametrize("key", ALL, ids="-".join)
+def test_closed_loop_in_c_flies_what_workbench_run_flies(exports, key):
+    case, controller = exports[key], key[1]
     flight, py = case["flight"], case["python"]
     m = py.model
     assert flight.returncode == 0 and py.status == "ok", flight.message
@@ -121,9 +137,10 @@ def test_closed_loop_in_c_flies_what_workbench_run_flies(exports, model, control
         assert [s["status_text"] for s in flight.steps] == case["statuses"]
         assert len(case["statuses"]) == round(DURATION / py.scenario.sample_time)
         moved = np.ptp(py.sim.u, axis=0).max()
-        assert moved > 1.0  # the comparison means something: the inputs moved by newtons
+        assert moved > 20 * INPUT_TOL  # it means something: the inputs moved that much more
 
 
+@pytest.mark.slow  # builds and flies nine exports (the module fixture)
 @pytest.mark.parametrize("model", list(WEIGHTS))
 def test_the_first_ampc_qp_agrees_with_the_python_qp(exports, model, tmp_path):
     case = exports[model, "ampc"]
@@ -197,17 +214,18 @@ void *__wrap_realloc(void *p, size_t n) { calls++; return __real_realloc(p, n); 
 #define STEPS 30
 
 int main(void) {
-    static double first[STEPS][NU];
+    static double first[STEPS][NU], ref[CONTROLLER_REF_ROWS * NX];
     double x[NX], u[NU], gap = 0.0;
     long during = 0, before, probe;
     int flight, k, j;
+    for (k = 0; k < CONTROLLER_REF_ROWS; k++) memcpy(ref + k * NX, x_reference, sizeof x);
     for (flight = 0; flight < 2; flight++) {  /* a second flight after controller_init() */
         controller_init();
         before = calls;
         for (k = 0; k < STEPS; k++) {
             memcpy(x, x_init, sizeof x);
             x[0] += 0.01 * k;
-            controller_step(x, x_reference, u);
+            controller_step(x, ref, u);
             for (j = 0; j < NU; j++) {
                 if (flight == 0) first[k][j] = u[j];
                 else if (fabs(u[j] - first[k][j]) > gap) gap = fabs(u[j] - first[k][j]);
@@ -231,9 +249,10 @@ LIBM_AND_MEMORY = {"sin", "cos", "sincos", "tan", "sqrt", "pow", "exp", "log", "
                    "fabs", "ceil", "floor", "atan2", "memcpy", "memset", "memmove"}
 
 
-@pytest.mark.parametrize("model,controller", CASES)
-def test_the_step_allocates_nothing_and_needs_only_libm(exports, model, controller, tmp_path):
-    out = exports[model, controller]["out"]
+@pytest.mark.slow  # builds and flies nine exports (the module fixture)
+@pytest.mark.parametrize("key", ALL, ids="-".join)
+def test_the_step_allocates_nothing_and_needs_only_libm(exports, key, tmp_path):
+    out = exports[key]["out"]
     driver = tmp_path / "count_alloc.c"
     driver.write_text(COUNT_ALLOC)
     exe = tmp_path / "count_alloc"
@@ -255,9 +274,12 @@ def test_the_step_allocates_nothing_and_needs_only_libm(exports, model, controll
     assert external <= LIBM_AND_MEMORY, external - LIBM_AND_MEMORY
 
 
+@pytest.mark.slow  # builds and flies nine exports (the module fixture)
 def test_json_lists_what_was_written_and_the_problems_size(exports):
-    for (model, controller), case in exports.items():
+    for (model, controller, *world), case in exports.items():
         info, out = case["info"], case["out"]
+        assert info["problem"]["reference"] == {(): "set point", ("previewed",): "previewed"}.get(
+            tuple(world), "moving")
         assert info["model"] == model and info["controller"] == controller
         assert {"controller.h", "controller.c", "Makefile", "README.md", "closed_loop.c",
                 "model.c", "scenario.toml"} <= set(info["files"])
@@ -278,14 +300,19 @@ def test_json_lists_what_was_written_and_the_problems_size(exports):
         np.testing.assert_array_equal(again.sim.u, case["python"].sim.u)
 
 
+@pytest.mark.slow  # builds and flies nine exports (the module fixture)
 def test_the_readme_in_dir_documents_the_api_and_the_orders(exports):
-    for (model, controller), case in exports.items():
+    for (model, controller, *world), case in exports.items():
         text = (case["out"] / "README.md").read_text()
         m = case["python"].model
-        assert "controller_step(const double x[NX], const double ref[NX], double u[NU])" in text
-        assert ", ".join(m.state_names) in text and ", ".join(m.input_names) in text
+        previewed = world == ["previewed"]
+        ref = "CONTROLLER_REF_ROWS * NX" if previewed else "NX"
+        signature = f"controller_step(const double x[NX], const double ref[{ref}], double u[NU])"
         header = (case["out"] / "controller.h").read_text()
+        assert signature in text and signature in header
+        assert ", ".join(m.state_names) in text and ", ".join(m.input_names) in text
         assert f"#define NX {m.n_states}" in header and f"#define NU {m.n_inputs}" in header
+        assert ("the step takes the reference over the horizon instead" in text) == previewed
 
 
 @pytest.mark.parametrize("text,field", [
@@ -295,6 +322,9 @@ def test_the_readme_in_dir_documents_the_api_and_the_orders(exports):
     ('model = "birotor_appendage"\ncontroller = "pid"\n', "controller"),
     ('model = "birotor_appendage"\ncontroller = "mpc"\n[params]\njoint_stop = true\n',
      "params.joint_stop"),
+    ('model = "birotor_appendage"\ncontroller = "ampc"\n[[disturbances]]\nkind = "gust"\n'
+     'axis = "x"\nstart = 1.0\nduration = 0.5\nmagnitude = 2.0\n', "disturbances"),
+    ('model = "birotor_appendage"\ncontroller = "mpc"\n[noise]\nx = 0.01\n', "noise"),
 ])
 def test_bad_input_exits_2_naming_the_field(text, field, tmp_path):
     path = tmp_path / "bad.toml"
@@ -313,17 +343,12 @@ def test_out_that_is_a_file_exits_2_naming_out(tmp_path):
     assert code == 2 and err.startswith("error: --out: "), err
 
 
-def test_a_moving_reference_or_a_world_setting_is_refused_naming_the_key():
-    # Scenario files gain moving references (previewed over the MPC horizon), disturbances,
-    # sensor noise, an estimator and plant parameters on another branch: until the export
-    # carries them it refuses them, naming the key.
-    table = Scenario(model="birotor_appendage", controller="mpc",
-                     reference={"x": {"t": [0, 1], "value": [0, 1]}})
-    with pytest.raises(ConfigError) as err:
-        check_exportable(table)
-    assert err.value.field == "reference.x" and "moving reference" in err.value.message
-    for key, value in (("disturbances", [{"kind": "gust"}]), ("noise", {"x": 0.01}),
-                       ("estimator", {"kind": "kalman"}), ("plant_params", {"m": 0.2})):
+def test_disturbances_noise_or_an_estimator_are_refused_naming_the_key():
+    # The example's plant has no disturbance schedule and the step reads the state it is
+    # handed: such a scenario is refused, naming the key.
+    for key, value in (("disturbances", [{"kind": "gust", "axis": "x", "start": 1.0,
+                                          "duration": 0.5, "magnitude": 2.0}]),
+                       ("noise", {"x": 0.01}), ("estimator", {"kind": "kalman"})):
         scn = Scenario(model="birotor_appendage", controller="ampc")
         setattr(scn, key, value)
         with pytest.raises(ConfigError) as err:

@@ -17,7 +17,11 @@ What DIR holds (its README.md says how to use it):
   ``scenario.toml`` (the scenario exported, normalized).
 
 Only the tuning of the scenario goes in: weights, horizons, bounds, preset, limits, as
-:func:`workbench.engine.closed_loop.setup` builds the controller for ``workbench run``.
+:func:`workbench.engine.closed_loop.setup` builds the controller for ``workbench run``. A
+moving reference is handed to each step: with the MPC's preview over the horizon (1 + Np
+rows: r(k), then the targets r(k+1) … r(k+Np)), else r(k) (r(t) for a continuous law);
+``closed_loop`` evaluates the scenario's. ``[plant_params]`` are the example plant's.
+Disturbances, sensor noise and estimators are not exported (:data:`_NOT_EXPORTED`).
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from controllers.embedded import lqr_data, mpc_data, write_solver
+from controllers.embedded import lqr_data, mpc_data, reference_data, write_solver
 from controllers.simulate import RK4_STEP
 from models import ConfigError, codegen
 
@@ -57,7 +61,6 @@ _NOT_EXPORTED = {
     "disturbances": "the example's plant has no disturbance schedule",
     "noise": "the exported step reads the state it is given (no sensor, no estimator)",
     "estimator": "the exported step reads the state it is given (no sensor, no estimator)",
-    "plant_params": "the example's plant is the controller's model",
 }
 """Scenario settings the C export does not carry (yet), with why."""
 
@@ -78,12 +81,6 @@ def check_exportable(scn: Scenario) -> None:
     if scn.controller not in EXPORTABLE:
         raise ConfigError("controller", f"{scn.controller!r} cannot be exported to C; "
                           f"allowed: {', '.join(EXPORTABLE)}")
-    for name, value in scn.reference.items():
-        if not isinstance(value, (int, float)):
-            raise ConfigError(f"reference.{name}", "a moving reference (a table or a "
-                              "trajectory, previewed over the MPC horizon) cannot be exported "
-                              "yet: the exported step takes one reference per call and the "
-                              "example flies a set point; give a number")
     for key, why in _NOT_EXPORTED.items():
         if getattr(scn, key, None):  # scenario tables of the engine's world (issue 19)
             raise ConfigError(key, f"cannot be exported yet: {why}; export without it")
@@ -123,6 +120,10 @@ def export_scenario(scn: Scenario, out: str | Path) -> dict[str, Any]:
                                "sample_time": s.controller.sample_time}
     shutil.rmtree(out / "osqp", ignore_errors=True)  # an earlier export's solver
     settings = None
+    preview = kind != "lqr" and bool(s.controller.tracking is not None
+                                     and s.controller.preview)
+    problem["reference"] = ("previewed" if preview else "moving" if s.reference.moving
+                            else "set point")
     if kind == "lqr":
         data = _lqr_data(s)
         lib = ["controller.o", "controller_data.o"]
@@ -145,7 +146,9 @@ def export_scenario(scn: Scenario, out: str | Path) -> dict[str, Any]:
         NX=s.model.n_states, NU=s.model.n_inputs,
         STATE_NAMES=", ".join(s.model.state_names), INPUT_NAMES=", ".join(s.model.input_names),
         KIND=kind, SAMPLE_TIME=c.double(s.controller.sample_time or 0.0),
-        HORIZON=problem.get("Np", 0), MOVES=problem.get("Nc", 0))
+        HORIZON=problem.get("Np", 0), MOVES=problem.get("Nc", 0),
+        PREVIEW=int(preview), REF_ROWS="(1 + CONTROLLER_HORIZON)" if preview else "1",
+        REF_SIZE="CONTROLLER_REF_ROWS * NX" if preview else "NX")
     files["closed_loop.c"] = template("closed_loop.c", LAW_STEP_MS=f"{LAW_STEP * 1e3:g}")
     example = [] if "model.o" in lib else ["model.o"]
     files["Makefile"] = template(
@@ -269,14 +272,30 @@ def _scenario_data(s: Setup) -> str:
         data.define("LAW_STEPS", steps)
         data.define("LAW_STEP", scn.output_dt / steps)
     linear = s.plant.kind == "linear"
+    pm = s.plant.model  # the scenario's model with [plant_params] on top
     data.define("PLANT_LINEAR", linear)
-    data.array("double", "plant_p", [m.params[k] for k in m.spec.eom_params])
+    data.array("double", "plant_p", [pm.params[k] for k in pm.spec.eom_params])
     data.array("double", "x_init", s.x0)
     data.array("double", "x_reference", s.x_ref)
     data.array("double", "u_lower", s.plant.lower)
     data.array("double", "u_upper", s.plant.upper)
-    x_e, u_e = m.hover()
-    A, B = m.linearize(x_e, u_e)
+    ref = reference_data(s.reference)
+    data.array("double", "ref_base", ref["base"])
+    for kind, entries in (("table", ref["tables"]), ("slope", ref["slopes"])):
+        data.define(f"N_REF_{kind.upper()}S", len(entries))
+        data.array("int", f"ref_{kind}_state", [i for i, _, _ in entries])
+        starts = np.cumsum([0] + [t.size for _, t, _ in entries])[:-1]
+        data.array("int", f"ref_{kind}_start", starts)
+        data.array("int", f"ref_{kind}_len", [t.size for _, t, _ in entries])
+        times = np.concatenate([t for _, t, _ in entries]) if entries else []
+        values = np.concatenate([v for _, _, v in entries]) if entries else []
+        data.array("double", "ref_t" if kind == "table" else "ref_slope_t", times)
+        data.array("double", "ref_v" if kind == "table" else "ref_slope_v", values)
+        if kind == "slope":
+            data.array("int", "ref_slope_vstart",
+                       np.cumsum([0] + [v.size for _, _, v in entries])[:-1])
+    x_e, u_e = pm.hover()
+    A, B = pm.linearize(x_e, u_e)
     data.array("double", "plant_A", A)
     data.array("double", "plant_B", B)
     data.array("double", "plant_x_e", x_e)
@@ -343,9 +362,24 @@ def _readme(s: Setup, problem: dict[str, Any], settings: dict[str, Any] | None) 
         details = (_MPC_DETAILS.replace("@EPS@", f"{warm['eps_abs']:g}")
                    .replace("@MAX_ITER@", str(warm["max_iter"]))
                    .replace("@COLD_MAX_ITER@", str(cold["max_iter"])))
-        ref = ("The MPC holds it over the horizon (a set point); a reference that differs from "
-               "the last step's rewrites the cost's linear term (cheap, no refactorization).")
+        if problem["reference"] == "previewed":
+            ref = ("This scenario's reference moves and the MPC previews it (`[mpc] preview`, "
+                   "the default): the step takes the reference over the horizon instead, "
+                   "`CONTROLLER_REF_ROWS` = 1 + Np rows of NX — r(k) (the fallback's set "
+                   "point), then r(k+1) … r(k+Np), the targets of the predicted states x(k+1) "
+                   "… x(k+Np) — written into the cost at every step. `closed_loop.c`'s "
+                   "`reference_rows` builds them from the scenario's reference.")
+        else:
+            ref = ("The MPC holds it over the horizon" + (
+                " (the scenario's reference moves, held: `[mpc] preview = false`; hand the "
+                "step r(k))" if problem["reference"] == "moving" else " (a set point)")
+                + "; a reference that differs from the last step's rewrites the cost's linear "
+                "term (cheap, no refactorization).")
+    if kind == "lqr" and problem["reference"] == "moving":
+        ref += (" The scenario's reference moves: hand the law r(t) at every call "
+                "(`closed_loop.c`'s `reference_at` gives the scenario's).")
     return template(
         "README.md", TITLE=m.title, KIND=kind, PRESET=m.preset, ORDERS=orders, SIZE=size,
         STEP_STATUS=step, SAMPLE_TIME=f"{s.controller.sample_time or 0:g}",
-        NX=m.n_states, NU=m.n_inputs, STEP_DETAILS=details, REF_DETAILS=ref)
+        NX=m.n_states, NU=m.n_inputs, STEP_DETAILS=details, REF_DETAILS=ref,
+        REF_SIZE="CONTROLLER_REF_ROWS * NX" if problem["reference"] == "previewed" else "NX")

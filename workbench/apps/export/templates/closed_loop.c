@@ -38,6 +38,48 @@ static void saturate(const double u[NU], double out[NU]) {
     for (j = 0; j < NU; j++) out[j] = u[j] < u_lower[j] ? u_lower[j] : u[j] > u_upper[j] ? u_upper[j] : u[j];
 }
 
+/* r(t) of controllers/reference.py Reference.at: the base, each table interpolated linearly
+ * and held beyond its ends (as np.interp), each derived rate the slope of the segment that
+ * starts at or before t_rate, 0 beyond the ends. t_rate is t, except inside an integrator
+ * step, where the step's midpoint picks the segment: a rate that jumps at the step's end
+ * (a table's breakpoint) belongs to the next step, as it does to the exact solution. */
+static void reference_at(double t, double t_rate, double r[NX]) {
+    int i, j;
+    memcpy(r, ref_base, sizeof(double) * NX);
+    for (i = 0; i < N_REF_TABLES; i++) {
+        const double *ts = ref_t + ref_table_start[i], *vs = ref_v + ref_table_start[i];
+        int m = ref_table_len[i];
+        double v;
+        if (t <= ts[0]) v = vs[0];
+        else if (t >= ts[m - 1]) v = vs[m - 1];
+        else {
+            for (j = 0; ts[j + 1] <= t; j++) {}
+            v = t == ts[j] ? vs[j] : (vs[j + 1] - vs[j]) / (ts[j + 1] - ts[j]) * (t - ts[j]) + vs[j];
+        }
+        r[ref_table_state[i]] = v;
+    }
+    for (i = 0; i < N_REF_SLOPES; i++) {
+        const double *ts = ref_slope_t + ref_slope_start[i];
+        int m = ref_slope_len[i];
+        for (j = 0; j < m && ts[j] <= t_rate; j++) {}
+        j -= 1; /* the last breakpoint at or before t */
+        r[ref_slope_state[i]] = (j >= 0 && j < m - 1) ? ref_slope_v[ref_slope_vstart[i] + j] : 0.0;
+    }
+}
+
+#if SAMPLED
+/* What the step is handed at time t: r(t), and with preview the horizon's targets
+ * r(t + Ts) ... r(t + Np Ts) (controllers/reference.py Reference.window). */
+static void reference_rows(double t, double ref[CONTROLLER_REF_ROWS * NX]) {
+    int i;
+    reference_at(t, t, ref);
+    for (i = 1; i < CONTROLLER_REF_ROWS; i++) {
+        double ti = t + SAMPLE_TIME * i;
+        reference_at(ti, ti, ref + i * NX);
+    }
+}
+#endif
+
 static void derivative(const double x[NX], const double u[NU], double dx[NX]) {
 #if PLANT_LINEAR
     int i, j;
@@ -68,26 +110,28 @@ static void rk4_held(double x[NX], const double u[NU], double h) {
 }
 
 #else
-static void law(const double x[NX], double u[NU]) {
-    double raw[NU];
-    controller_step(x, x_reference, raw);
+static void law(const double x[NX], double t, double t_mid, double u[NU]) {
+    double raw[NU], r[NX];
+    reference_at(t, t_mid, r);
+    controller_step(x, r, raw);
     saturate(raw, u);
 }
 
-/* One RK4 step with the continuous law evaluated at every stage. */
-static void rk4_law(double x[NX], double h) {
+/* One RK4 step from time t with the continuous law evaluated at every stage. */
+static void rk4_law(double x[NX], double t, double h) {
     double k1[NX], k2[NX], k3[NX], k4[NX], y[NX], u[NU];
     int i;
-    law(x, u);
+    const double mid = t + 0.5 * h;
+    law(x, t, mid, u);
     derivative(x, u, k1);
     for (i = 0; i < NX; i++) y[i] = x[i] + 0.5 * h * k1[i];
-    law(y, u);
+    law(y, mid, mid, u);
     derivative(y, u, k2);
     for (i = 0; i < NX; i++) y[i] = x[i] + 0.5 * h * k2[i];
-    law(y, u);
+    law(y, mid, mid, u);
     derivative(y, u, k3);
     for (i = 0; i < NX; i++) y[i] = x[i] + h * k3[i];
-    law(y, u);
+    law(y, t + h, mid, u);
     derivative(y, u, k4);
     for (i = 0; i < NX; i++) x[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }
@@ -144,6 +188,7 @@ int main(int argc, char **argv) {
 #if SAMPLED
     static double rows[PER * NX];
 #endif
+    static double ref[CONTROLLER_REF_ROWS * NX];
     double x[NX], u[NU], raw[NU];
     const char *why = NULL;
     FILE *steps = NULL;
@@ -167,8 +212,10 @@ int main(int argc, char **argv) {
     }
 #if SAMPLED
     while (i < N_OUT) {
-        double t0 = monotonic(), dt;
-        controller_step(x, x_reference, raw);
+        double t0, dt;
+        reference_rows(k * SAMPLE_TIME, ref);
+        t0 = monotonic();
+        controller_step(x, ref, raw);
         dt = monotonic() - t0;
         step_line(steps, k, k * SAMPLE_TIME, dt);
         saturate(raw, u);
@@ -188,14 +235,16 @@ int main(int argc, char **argv) {
     row(i, x, u);
 #else
     for (;;) {
-        double t0 = monotonic(), dt;
-        controller_step(x, x_reference, raw);
+        double t0, dt;
+        reference_at(i * OUTPUT_DT, i * OUTPUT_DT, ref);
+        t0 = monotonic();
+        controller_step(x, ref, raw);
         dt = monotonic() - t0;
         step_line(steps, k++, i * OUTPUT_DT, dt);
         saturate(raw, u);
         row(i, x, u);
         if (i == N_OUT || why) break;
-        for (j = 0; j < LAW_STEPS; j++) rk4_law(x, LAW_STEP);
+        for (j = 0; j < LAW_STEPS; j++) rk4_law(x, i * OUTPUT_DT + j * LAW_STEP, LAW_STEP);
         i++;
         why = diverged(x, 1);
     }

@@ -12,6 +12,11 @@
 #define CONTROLLER_SAMPLE_TIME @SAMPLE_TIME@ /* s; 0: a continuous law (call it at any rate) */
 #define CONTROLLER_HORIZON @HORIZON@         /* prediction horizon Np (samples); 0 for lqr */
 #define CONTROLLER_MOVES @MOVES@             /* control horizon Nc (free moves); 0 for lqr */
+/* 1: the scenario's reference moves and the MPC previews it over the horizon, so a step
+ * takes CONTROLLER_REF_ROWS = 1 + Np rows of NX: r(k) (the fallback's set point), then the
+ * targets r(k+1) ... r(k+Np) of the predicted states. 0: one row, r(k). */
+#define CONTROLLER_PREVIEW @PREVIEW@
+#define CONTROLLER_REF_ROWS @REF_ROWS@
 
 /* The controller's state and input names, in the orders of x, ref and u. */
 extern const char *const controller_state_names[NX];
@@ -25,10 +30,11 @@ extern const char *const controller_input_names[NU];
 int controller_init(void);
 
 /* One control step: the input u (NU) to apply now, for the measured state x (NX) and the
- * reference ref (NX), SI. Returns OSQP's status of the step's last QP for the MPC family
- * (1 solved, 2 solved inaccurate; others mean a fallback input was applied), 0 for lqr.
+ * reference ref (NX; with CONTROLLER_PREVIEW the horizon's, CONTROLLER_REF_ROWS x NX), SI.
+ * Returns OSQP's status of the step's last QP for the MPC family (1 solved, 2 solved
+ * inaccurate; others mean a fallback input was applied), 0 for lqr.
  * No dynamic allocation; sizes are fixed at export time. */
-int controller_step(const double x[NX], const double ref[NX], double u[NU]);
+int controller_step(const double x[NX], const double ref[@REF_SIZE@], double u[NU]);
 
 /* What the last step did: OSQP's status (text and value), its iterations, the fallback
  * applied (0 none, 1 previous plan shifted, 2 LQR, 3 last input held) and, if a clock was

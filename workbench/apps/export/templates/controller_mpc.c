@@ -41,24 +41,27 @@ const controller_info_t *controller_last(void) { return &info; }
 void controller_set_clock(double (*fn)(void)) { clock_now = fn; }
 
 /* -- the QP's data, as controllers/qp.py writes it ------------------------------------- */
-static void set_reference(const double r[CTRL_NX]) {
+/* The stage targets r(1) ... r(Np) into the cost's linear term: ``stride`` 0 holds one
+ * target r over the horizon, NX reads one row per stage (a previewed reference). */
+static void set_reference(const double *r, int stride) {
     int i, s, j;
+    const double *last = r + (CTRL_NP - 1) * stride;
     for (i = 0; i < CTRL_NP; i++)
         for (s = 0; s < CTRL_NX; s++) {
             int idx = CTRL_IX + i * CTRL_NX + s;
-            q[idx] = (-2.0 * ctrl_Qy[s] * r[s]) * ctrl_qscale[idx];
+            q[idx] = (-2.0 * ctrl_Qy[s] * r[i * stride + s]) * ctrl_qscale[idx];
         }
 #if CTRL_HAS_PN
     for (s = 0; s < CTRL_NX; s++) {
         double g = 0.0;
         int idx = CTRL_IX + (CTRL_NP - 1) * CTRL_NX + s;
-        for (j = 0; j < CTRL_NX; j++) g += (-2.0 * ctrl_PN[s * CTRL_NX + j]) * r[j];
+        for (j = 0; j < CTRL_NX; j++) g += (-2.0 * ctrl_PN[s * CTRL_NX + j]) * last[j];
         q[idx] = g * ctrl_qscale[idx];
     }
 #else
     (void)j;
+    (void)last;
 #endif
-    memcpy(x_ref, r, sizeof x_ref);
 }
 
 static void set_initial_state(const double x[CTRL_NX]) {
@@ -433,7 +436,8 @@ int controller_init(void) {
     return 0;
 }
 
-int controller_step(const double x[NX], const double ref[NX], double out[NU]) {
+int controller_step(const double x[NX], const double ref[CONTROLLER_REF_ROWS * NX],
+                    double out[NU]) {
     int j, ok = 0, cold = !have_plan, changed = 0;
 #if CTRL_ADAPTIVE
     static double Ad[CTRL_NX * CTRL_NX], Bd[CTRL_NX * CTRL_NU], d[CTRL_NX];
@@ -443,8 +447,14 @@ int controller_step(const double x[NX], const double ref[NX], double out[NU]) {
     info.fallback = 0;
     info.status = CONTROLLER_MODEL_NOT_FINITE;
     info.status_text = "prediction model not finite";
+#if CONTROLLER_PREVIEW
+    set_reference(ref + NX, NX); /* every step, as the Python step writes its window */
+    (void)changed;
+#else
     for (j = 0; j < CTRL_NX; j++) changed |= ref[j] != x_ref[j];
-    if (changed) set_reference(ref);
+    if (changed) set_reference(ref, 0); /* a new set point: the same numbers as held */
+#endif
+    memcpy(x_ref, ref, sizeof x_ref); /* r(k): the LQR fallback's set point */
 #if CTRL_ADAPTIVE
     if (affine_zoh(x, u_prev, Ad, Bd, d)) {
         double tw = now();
