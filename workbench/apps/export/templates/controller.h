@@ -8,10 +8,10 @@
 
 #define NX @NX@ /* states: @STATE_NAMES@ */
 #define NU @NU@ /* inputs: @INPUT_NAMES@ */
-#define CONTROLLER_KIND "@KIND@"            /* lqr | mpc | ampc */
+#define CONTROLLER_KIND "@KIND@" /* lqr | mpc | ampc */
 #define CONTROLLER_SAMPLE_TIME @SAMPLE_TIME@ /* s; 0: a continuous law (call it at any rate) */
-#define CONTROLLER_HORIZON @HORIZON@         /* prediction horizon Np (samples); 0 for lqr */
-#define CONTROLLER_MOVES @MOVES@             /* control horizon Nc (free moves); 0 for lqr */
+#define CONTROLLER_HORIZON @HORIZON@ /* prediction horizon Np (samples); 0 for lqr */
+#define CONTROLLER_MOVES @MOVES@ /* control horizon Nc (free moves); 0 for lqr */
 /* 1: the scenario's reference moves and the MPC previews it over the horizon, so a step
  * takes CONTROLLER_REF_ROWS = 1 + Np rows of NX: r(k) (the fallback's set point), then the
  * targets r(k+1) ... r(k+Np) of the predicted states. 0: one row, r(k). */
