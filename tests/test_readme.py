@@ -156,7 +156,7 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
                 return main(list(args))
         return call
 
-    from workbench.apps import cli, lesson_cli, plan_cli, server
+    from workbench.apps import cli, export_cli, lesson_cli, plan_cli, server
 
     def lost_cluster():
         from workbench.batch import jobs
@@ -191,6 +191,8 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
         ("plan", 2): lambda: main(["plan", "thesis", "--monte-carlo", "0"]),
         ("plan", 3): lambda: main(["plan", "thesis", "--time-limit", "1"]),
         ("serve", 2): lambda: main(["serve", "--port", "-1"]),
+        ("export", 0): lambda: main(["export", str(scenario), "--out", str(tmp_path / "c")]),
+        ("export", 2): lambda: main(["export", str(scenario), "--out", str(scenario)]),
         ("lesson", 0): lambda: main(["lesson", "--list"]),
         ("lesson", 2): lambda: main(["lesson", "no_such_lesson"]),
         ("lesson", 3): lambda: main(["lesson", str(swings), "--out", str(tmp_path / "h")]),
@@ -199,9 +201,11 @@ def _exit_cases(tmp_path, monkeypatch, capsys):
     commands = {"run": (cli, "_cmd_run"), "reproduce": (cli, "_cmd_reproduce"),
                 "bench": (cli, "_cmd_bench"), "regress": (cli, "_cmd_regress"),
                 "plan": (plan_cli, "_cmd_plan"), "serve": (server, "_cmd_serve"),
-                "sweep": (cli, "_cmd_sweep"), "lesson": (lesson_cli, "_cmd_lesson")}
+                "sweep": (cli, "_cmd_sweep"), "lesson": (lesson_cli, "_cmd_lesson"),
+                "export": (export_cli, "_cmd_export")}
     args = {"run": ["tiny"], "reproduce": ["--list"], "bench": [], "regress": ["x"],
-            "plan": ["thesis"], "serve": [], "sweep": ["x", "--out", "y"], "lesson": ["--list"]}
+            "plan": ["thesis"], "serve": [], "sweep": ["x", "--out", "y"], "lesson": ["--list"],
+            "export": ["tiny", "--out", "y"]}
     for command, (module, name) in commands.items():
         cases.setdefault((command, 1), raising(module, name, RuntimeError("a bug"), command,
                                                *args[command]))
