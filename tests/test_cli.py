@@ -1,8 +1,8 @@
 """The headless CLI: JSON contract, output files, one-line errors, reproduce, bench."""
 
-import re
 import io
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
