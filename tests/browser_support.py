@@ -45,6 +45,27 @@ def number_box(page, label: str):
                         "//input[contains(@class,'NumberInput-input')]").first
 
 
+def labelled_input(page, label: str, kind: str = "checkbox"):
+    """The input of type ``kind`` of a control, found from its label (a checkbox's)."""
+    return page.locator(f"xpath=//label[normalize-space(text())='{label}']"
+                        "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                        f"//input[@type='{kind}']").first
+
+
+def slider_thumb(page, label: str):
+    """A slider's thumb (role ``slider``; ``aria-disabled`` when the slider is), found from
+    the slider's label. (viser's number box beside a slider is never disabled in the page:
+    the server refuses what it sends instead.)"""
+    return page.locator(f"xpath=//label[normalize-space(text())='{label}']"
+                        "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                        "//*[@role='slider']").first
+
+
+SHOWN_TAB = """title => !!document.querySelector(
+    `[data-dock-strip] [role="tab"][title="${title}"][aria-selected="true"]`)"""
+"""Whether the page shows the results panel's tab ``title``."""
+
+
 PLOT_DATA = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
     .map(gd => JSON.stringify((gd.data || []).map(d => d.y))).join('|')"""
 

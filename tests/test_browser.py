@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 from typing import Any, Iterator
 
-from browser_support import (ARGS, CHROMIUM, METRICS, OUT, PLOT_DATA, PLOTLY_LOG, TIMEOUT_MS,
-                             number_box, plotly_log, require_browser, script_errors,
-                             wait_until)
+from browser_support import (ARGS, CHROMIUM, METRICS, OUT, PLOT_DATA, PLOTLY_LOG, SHOWN_TAB,
+                             TIMEOUT_MS, labelled_input, number_box, plotly_log,
+                             require_browser, script_errors, slider_thumb, wait_until)
 from workbench.apps.gui.settings import Settings
 
 
@@ -131,15 +131,13 @@ def _one_page(kind: str, *, height: int, **serve: Any) -> Iterator[tuple[Any, An
 
 
 def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
-    """Planner folder → map dropdown → wall_window: the session plans on the 3-D map, the
+    """Planner tab → map dropdown → wall_window: the session plans on the 3-D map, the
     [x, y, z] start/goal boxes appear, Run plan flies the quadrotor, and the page draws the
     batched node mesh, screen-width lines and the vehicle without a script error."""
     with _one_page("3d", height=720) as (app, session, page, shot):
         wait_until(lambda: session.runs_done and session.planner.plan is not None,
                     60, "the first run and graph")
-        # the folder's title (not the scene button or the results tab)
-        page.locator("xpath=//div[contains(@class,'mantine-Paper-root')]"
-                     "[normalize-space(text())='Planner']").first.click()
+        page.get_by_role("tab", name="Planner").click()  # the planner's controls are there
         page.locator("xpath=//label[normalize-space(text())='map']"
                      "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
                      "//input").first.click()
@@ -199,3 +197,101 @@ def test_only_the_logged_upstream_purge_race_is_forgiven():
     assert script_errors([race], [[10, "react", True, 0, 7]]) == [race]  # no purge logged
     never_redrawn = raced[:2] + [[305, "react", True, 0, 7]]
     assert script_errors([race], never_redrawn) == [race]
+
+
+def test_a_student_follows_the_presenter_in_a_second_browser():
+    """Two real browsers on a server with a presenter token: the teacher's page
+    (``?presenter=TOKEN``) is the presenter; the student's, opened with a wrong token, is an
+    ordinary session that ticks Follow presenter. The teacher moves a weight: the student's
+    plot and slider follow, the student's controls are disabled, the teacher's tab is shown
+    on the student's page; unticking and changing a weight there leaves the teacher's
+    session as it was."""
+    sync_playwright = require_browser()
+    from workbench.apps.server import start
+
+    token = "teacher-token-20"
+    server, app = start(host="127.0.0.1", port=0, presenter_token=token)
+    url = f"http://127.0.0.1:{server.get_port()}/"
+    OUT.mkdir(exist_ok=True)
+    shot = OUT / f"browser-follow-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
+    errors: list[str] = []
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
+            try:
+                teacher = browser.new_context(viewport={"width": 1100, "height": 720}).new_page()
+                student = browser.new_context(viewport={"width": 1100, "height": 720}).new_page()
+                for page in (teacher, student):
+                    page.set_default_timeout(TIMEOUT_MS)
+                    page.on("pageerror", lambda exc: errors.append(str(exc)))
+                teacher.goto(f"{url}?presenter={token}")
+                wait_until(lambda: app.classroom.presenter is not None, 60, "the presenter")
+                presenter = app.classroom.presenter
+                student.goto(f"{url}?presenter=not-the-token")
+                wait_until(lambda: len(app.live_sessions()) == 2
+                           and all(s.runs_done for s in app.live_sessions()), 60,
+                           "both browsers' first runs")
+                follower = next(s for s in app.live_sessions() if s is not presenter)
+                assert not follower.is_presenter  # a wrong token: an ordinary session
+                # playback off in both (software WebGL redraws every animated frame)
+                presenter.set_playing(False)
+                follower.set_playing(False)
+                student.wait_for_function(f"() => ({PLOT_DATA})().length > 10")
+                labelled_input(student, "Follow presenter").check()
+                wait_until(lambda: follower.following and app.classroom.wait_idle(5), 30,
+                           "the student to follow")
+                before = student.evaluate(PLOT_DATA)
+
+                box = number_box(teacher, "Q·x")
+                box.fill("-0.5")
+                box.press("Enter")
+                wait_until(lambda: abs(presenter.result.Q[0, 0] - 10 ** -0.5) < 1e-3, 30,
+                           "the presenter's run")
+                student.wait_for_function(f"before => ({PLOT_DATA})() !== before",
+                                          arg=before)
+                thumb = slider_thumb(student, "Q·x")
+                thumb.wait_for(state="attached")
+                student.wait_for_function("e => e.getAttribute('aria-valuenow') === '-0.5'",
+                                          arg=thumb.element_handle())
+                assert follower.result is presenter.result
+                assert number_box(student, "Q·x").input_value() == "-0.5"
+                assert thumb.get_attribute("aria-disabled") == "true"  # read-only
+                assert slider_thumb(teacher, "Q·x").get_attribute("aria-disabled") != "true"
+                assert labelled_input(student, "compare vehicles").is_disabled()
+                # what the page still lets through (viser's number box beside a slider) is
+                # refused by the server and put back
+                typed = number_box(student, "Q·z")
+                typed.fill("2")
+                typed.press("Enter")
+                student.wait_for_function(
+                    "e => e.value === '0'", arg=typed.element_handle())
+                assert presenter.settings.weights()[0][1] == 1.0
+                assert "untick Follow presenter" in follower.message
+                # the teacher opens the Design study tab: the student's page shows it
+                teacher.get_by_role("tab", name="Design study").click()
+                student.wait_for_function(SHOWN_TAB, arg="Design study")
+                student.screenshot(path=str(shot))
+
+                # untick: the student's own session, from the teacher's settings
+                labelled_input(student, "Follow presenter").uncheck()
+                wait_until(lambda: not follower.following, 30, "the student to stop following")
+                theirs, their_result = presenter.settings.to_dict(), presenter.result
+                mine = number_box(student, "Q·z")
+                mine.wait_for(state="visible")
+                assert mine.is_enabled()
+                mine.fill("1.5")
+                mine.press("Enter")
+                wait_until(lambda: follower.result is not their_result
+                           and abs(follower.result.Q[1, 1] - 10 ** 1.5) < 1e-2, 30,
+                           "the student's own run")
+                assert abs(follower.result.Q[0, 0] - 10 ** -0.5) < 1e-3  # from the copy
+                assert presenter.settings.to_dict() == theirs
+                assert presenter.result is their_result
+                assert number_box(teacher, "Q·z").input_value() == "0"
+            finally:
+                browser.close()
+    finally:
+        app.stop()
+        server.stop()
+    assert not script_errors(errors, []), errors
+    assert shot.exists() and shot.stat().st_size > 10_000

@@ -1,7 +1,10 @@
 """``workbench serve``: the browser workbench on a local viser server.
 
 Binds 127.0.0.1 unless ``--host`` says otherwise; prints the URL; when the port is taken,
-viser moves to the next free one and this says which.
+viser moves to the next free one and this says which. The browser that opens
+``/?presenter=TOKEN`` is the class's presenter (``--presenter-token TOKEN``, else
+``$WORKBENCH_PRESENTER_TOKEN``, else a random token printed with the presenter's URL); every
+other browser may follow it (:mod:`workbench.apps.gui.classroom`).
 """
 
 from __future__ import annotations
@@ -9,6 +12,8 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import os
+import re
+import secrets
 import signal
 import sys
 import time
@@ -22,6 +27,10 @@ DEFAULT_ENGINE_PROCESSES = 2
 ENGINE_PROCESSES_ENV = "WORKBENCH_ENGINE_PROCESSES"
 """Overrides ``serve``'s default for ``--engine-processes`` (e.g. 0 to compare benches)."""
 MAX_ENGINE_PROCESSES = 64
+PRESENTER_TOKEN_ENV = "WORKBENCH_PRESENTER_TOKEN"
+"""The presenter's token when ``--presenter-token`` is not given."""
+PRESENTER_TOKEN = re.compile(r"[A-Za-z0-9._~-]{8,128}")
+"""A token: 8 to 128 characters that a URL carries as they are (letters, digits, . _ ~ -)."""
 
 
 def engine_processes(flag: int | None) -> int:
@@ -49,8 +58,33 @@ def engine_processes(flag: int | None) -> int:
     return n
 
 
+def presenter_token(flag: str | None) -> tuple[str, str]:
+    """(token, where it came from: "--presenter-token", "$WORKBENCH_PRESENTER_TOKEN" or
+    "random"): the flag if given, else the variable if set (and not empty), else a random
+    token (16 URL-safe characters).
+
+    Raises
+    ------
+    ConfigError
+        Naming the flag or the variable when the token is not 8 to 128 of the characters
+        letters, digits, ``.``, ``_``, ``~`` and ``-``.
+    """
+    if flag is not None:
+        token, source = flag, "--presenter-token"
+    else:
+        token, source = os.environ.get(PRESENTER_TOKEN_ENV, "").strip(), \
+            f"${PRESENTER_TOKEN_ENV}"
+        if not token:
+            return secrets.token_urlsafe(12), "random"
+    if not PRESENTER_TOKEN.fullmatch(token):
+        raise ConfigError(source, f"must be 8 to 128 characters of letters, digits, '.', "
+                          f"'_', '~' and '-' (it goes into the presenter's URL), got "
+                          f"{len(token)} characters")
+    return token, source
+
+
 def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool = False,
-          engine_processes: int = 0) -> tuple[Any, Any]:
+          engine_processes: int = 0, presenter_token: str | None = None) -> tuple[Any, Any]:
     """Start a viser server with the workbench on it; returns ``(server, app)``.
 
     Parameters
@@ -63,6 +97,9 @@ def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool =
     engine_processes : int
         Worker processes for the sessions' engine runs (``workbench serve``: 2); 0 runs
         them in the server's threads (the default here: in-process tests stay light).
+    presenter_token : str, optional
+        The token of the presenter's URL ``/?presenter=TOKEN`` (None: a random one, read
+        back as ``app.classroom.token``).
     """
     if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
         raise ConfigError("--port", f"must be a whole number in [0, 65535], got {port!r}")
@@ -82,7 +119,8 @@ def start(*, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, verbose: bool =
     except OSError as exc:
         raise ConfigError("--host", f"cannot listen on {host}:{port}: {exc.strerror or exc}"
                           ) from None
-    return server, WorkbenchApp(server, engine_processes=engine_processes)
+    return server, WorkbenchApp(server, engine_processes=engine_processes,
+                                presenter_token=presenter_token)
 
 
 def is_loopback(host: str) -> bool:
@@ -111,9 +149,22 @@ def _stop_on_signal(signum: int, frame: Any) -> None:
     raise _Stopped()
 
 
+def presenter_line(base_url: str, token: str, source: str) -> str:
+    """What ``serve`` says about the presenter: the URL with a random token in it, or
+    where to put the token the teacher chose (never echoed)."""
+    if source == "random":
+        return (f"presenter: {base_url}/?presenter={token}  (a random token, new at every "
+                f"start; --presenter-token or ${PRESENTER_TOKEN_ENV} keeps one); students "
+                "open the plain URL and tick Follow presenter")
+    return (f"presenter: {base_url}/?presenter=<the token of {source}>; students open the "
+            "plain URL and tick Follow presenter")
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
+    token, source = presenter_token(args.presenter_token)
     server, app = start(host=args.host, port=args.port,
-                        engine_processes=engine_processes(args.engine_processes))
+                        engine_processes=engine_processes(args.engine_processes),
+                        presenter_token=token)
     port = server.get_port()
     if args.port not in (0, port):
         print(f"port {args.port} is busy; using port {port} instead", file=sys.stderr)
@@ -122,6 +173,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     scope = "only this machine can connect" if local else "other machines can connect"
     print(f"appendage workbench: http://{shown}:{port}  (bound to {args.host}: {scope}; "
           "Ctrl-C stops)", flush=True)
+    print(presenter_line(f"http://{shown}:{port}", token, source), flush=True)
     if not local:
         print(exposure_warning(args.host, port), file=sys.stderr, flush=True)
     # SIGTERM (a service manager, `kill`) stops as cleanly as Ctrl-C: the sessions end and
@@ -139,7 +191,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 
 def add_serve_parser(subparsers: Any) -> None:
-    """Add ``workbench serve [--host 127.0.0.1] [--port 8080] [--engine-processes 2]``."""
+    """Add ``workbench serve [--host 127.0.0.1] [--port 8080] [--engine-processes 2]
+    [--presenter-token TOKEN]``."""
     p = subparsers.add_parser("serve", help="start the browser workbench (viser)")
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="interface to bind (default 127.0.0.1: this machine only)")
@@ -150,4 +203,9 @@ def add_serve_parser(subparsers: Any) -> None:
                    f"in the server process). Default: ${ENGINE_PROCESSES_ENV} if set, which "
                    f"must then be a whole number in [0, 64] (anything else is an error), "
                    f"else {DEFAULT_ENGINE_PROCESSES}")
+    p.add_argument("--presenter-token", default=None, metavar="TOKEN",
+                   help="the browser that opens /?presenter=TOKEN is the class's presenter, "
+                   "whom the other browsers may follow (8 to 128 letters, digits, . _ ~ -). "
+                   f"Default: ${PRESENTER_TOKEN_ENV} if set, else a random token printed "
+                   "with the presenter's URL")
     p.set_defaults(func=_cmd_serve)

@@ -12,9 +12,9 @@ named in ``bench_missing_extras`` with the package, its extra and the command th
 it (:func:`install_command`), and so is it in the log.
 
 The groups live one module each in this package (``dynamics``, ``lqr``, ``mpc``,
-``planner``, ``gui``, ``load``, ``fuzz``; ``probe`` is the websocket client the load group
-drives the server with) and are imported only when they run: nothing outside
-``workbench.apps.bench`` imports them.
+``planner``, ``gui``, ``load``, ``classroom``, ``fuzz``, ``batch``; ``probe`` is the
+websocket client the load and classroom groups drive the server with) and are imported
+only when they run: nothing outside ``workbench.apps.bench`` imports them.
 """
 
 from __future__ import annotations
@@ -46,6 +46,7 @@ GROUPS: dict[str, str | Callable[..., Figures]] = {
     "planner": "workbench.apps.bench.planner:run",
     "gui": "workbench.apps.bench.gui:run",
     "load": "workbench.apps.bench.load:run",
+    "classroom": "workbench.apps.bench.classroom:run",
     "fuzz": "workbench.apps.bench.fuzz:run",
     "batch": "workbench.apps.bench.batch:run",
 }
@@ -53,6 +54,8 @@ GROUPS: dict[str, str | Callable[..., Figures]] = {
 
 GOALS: dict[str, float] = {
     "memory_growth_ratio": 1.10,  # README: server + workers grow ≤ 10 % from 100 to 1000 re-runs
+    # issue 20: thirty followers must not slow the presenter's re-runs
+    "presenter_latency_ratio.30_vs_0": 1.5,
     # MPC on the large-tilt scenario (θ(0) = 30°, unit step in x): speed with its quality.
     "ampc_step_ms_median.birotor_appendage": 0.5,
     "ampc_step_ms_median.quadrotor_appendage": 1.0,

@@ -117,6 +117,8 @@ class LoadSession:
     owners: dict[int, int]
     storage: dict[str, str] = field(default_factory=dict)
     weight_index: int = 1
+    query: str = ""
+    """The page's query string (``"?presenter=TOKEN"``: the class's presenter)."""
     received: dict[int, float] = field(default_factory=dict)
     """Own values whose result arrived → receive time."""
     crosstalk: int = 0
@@ -131,7 +133,8 @@ class LoadSession:
         from .probe import Probe
 
         self._seen: deque[str] = deque(maxlen=4)
-        self.probe = Probe(self.url, storage=self.storage, on_update=self._on_update)
+        self.probe = Probe(self.url, storage=self.storage, on_update=self._on_update,
+                           query=self.query)
 
     def _on_update(self, element: Element, updates: dict[str, Any], t: float) -> None:
         text = updates.get("_markdown")
@@ -198,14 +201,15 @@ def _free_port() -> int:
 
 
 class ServerProcess:
-    """``python -m workbench serve --host 127.0.0.1 --port <free>`` as a child process."""
+    """``python -m workbench serve --host 127.0.0.1 --port <free> [args]`` as a child
+    process."""
 
-    def __init__(self, *, timeout: float = 60.0) -> None:
+    def __init__(self, *, timeout: float = 60.0, args: Sequence[str] = ()) -> None:
         self.port = _free_port()
         env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONUNBUFFERED": "1"}
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "workbench", "serve", "--host", "127.0.0.1",
-             "--port", str(self.port)],
+             "--port", str(self.port), *args],
             env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True, encoding="utf-8", errors="replace")
         self.output: deque[str] = deque(maxlen=200)

@@ -18,6 +18,10 @@ It speaks just enough of viser 1.1's protocol to stand in for a browser tab:
   ``_markdown``, ``_plotly_json_str``, ``visible``, …), ``GuiRemoveMessage``,
   ``LocalStorageSetItemMessage`` / ``LocalStorageGetItemRequestMessage``. Everything else
   (scene, notifications, theme) is counted and dropped.
+* **Scripts.** The probe runs no JavaScript; of the workbench's own page scripts
+  (:mod:`workbench.apps.gui.page`) it answers the one that stores the page's query string,
+  from its ``query`` (``"?presenter=TOKEN"`` makes it the presenter's browser), as a page
+  would. Others (plotly.js) are dropped.
 
 A reader thread decodes every frame as it arrives (a client that stops reading makes the
 server buffer for it). Element state is guarded by one condition variable;
@@ -36,6 +40,8 @@ import msgspec.msgpack
 import websockets.exceptions
 import websockets.sync.client
 import zstandard
+
+from ..gui.page import QUERY_KIND, SCRIPT_MARK
 
 OnUpdate = Callable[["Element", dict[str, Any], float], None]
 """Called in the reader thread with (element, changed properties, receive time)."""
@@ -76,13 +82,17 @@ class Probe:
         same browser; a fresh dict by default).
     on_update : callable(element, updates, t), optional
         Called in the reader thread for every creation or update of an element.
+    query : str
+        The query string of this "browser's" page (``"?presenter=TOKEN"``; "" for none).
     """
 
     def __init__(self, url: str, *, storage: dict[str, str] | None = None,
-                 on_update: OnUpdate | None = None, open_timeout: float = 10.0) -> None:
+                 on_update: OnUpdate | None = None, open_timeout: float = 10.0,
+                 query: str = "") -> None:
         import viser
 
         self.url = url
+        self.query = query
         self.storage: dict[str, str] = {} if storage is None else storage
         self.on_update = on_update
         self.elements: dict[str, Element] = {}
@@ -226,6 +236,10 @@ class Probe:
             self.storage[m["key"]] = m["value"]
         elif kind == "LocalStorageRemoveItemMessage":
             self.storage.pop(m["key"], None)
+        elif kind == "RunJavascriptMessage":
+            mark = SCRIPT_MARK.match(str(m.get("source", ""))[:200])
+            if mark is not None and mark.group(1) == QUERY_KIND:
+                self.storage[mark.group(2)] = self.query  # what the page's script stores
         elif kind == "LocalStorageGetItemRequestMessage":
             replies.append({"type": "LocalStorageGetItemResponseMessage",
                             "value": self.storage.get(m["key"]), "error": None,

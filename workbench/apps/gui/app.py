@@ -1,5 +1,6 @@
 """The viser application: one :class:`Session` per browser, a store that keeps settings
-and results across dropped connections, and one animator thread for playback."""
+and results across dropped connections, one animator thread for playback, and the class
+(:class:`~.classroom.Classroom`: the presenter and the students who follow it)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from . import page
+from .classroom import Classroom
 from .scene import CAMERAS
 from .session import SETTINGS_KEY, Session
 from .settings import Settings
@@ -101,11 +104,15 @@ class WorkbenchApp:
         Worker processes for the engine part of the sessions' re-runs (a
         :class:`~workbench.engine.runner.EnginePool`, started now, stopped by :meth:`stop`);
         0 runs the engine in the sessions' threads (in-process tests).
+    presenter_token : str, optional
+        The browser that opens ``/?presenter=TOKEN`` is the presenter (None: a random
+        token, ``self.classroom.token``).
     """
 
     def __init__(self, server: Any, *, restore_timeout_s: float = 2.0,
-                 engine_processes: int = 0) -> None:
+                 engine_processes: int = 0, presenter_token: str | None = None) -> None:
         self.server = server
+        self.classroom = Classroom(presenter_token or secrets.token_urlsafe(12))
         self.engine_pool = None
         if engine_processes > 0:
             from ...engine.runner import EnginePool
@@ -166,6 +173,9 @@ class WorkbenchApp:
 
     def _connect(self, client: Any) -> None:
         token, saved = self._restore(client)
+        # ?presenter=TOKEN in the page's URL; a wrong token is an ordinary session
+        presenter = self.classroom.is_presenter_query(
+            page.read_query(client, timeout=self.restore_timeout_s))
         with self._lock:
             if client.client_id in self._gone:  # the tab closed while we read its storage
                 self._gone.discard(client.client_id)
@@ -173,7 +183,8 @@ class WorkbenchApp:
         session = Session(gui=client.gui, scene=client.scene, client=client,
                           settings=copy.deepcopy(saved.settings) if saved else None,
                           on_saved=lambda s: self.store.save(s.token, s),
-                          name=f"client{client.client_id}", engine_pool=self.engine_pool)
+                          name=f"client{client.client_id}", engine_pool=self.engine_pool,
+                          classroom=self.classroom, presenter=presenter)
         session.token = token
         with self._lock:
             # viser runs connect and disconnect callbacks in its thread pool: a tab that
@@ -186,6 +197,7 @@ class WorkbenchApp:
         if gone:
             session.close()
             return
+        self.classroom.join(session)
         if saved is not None and saved.result is not None:
             session.restore(session.settings, result=saved.result, partner=saved.partner,
                             study=saved.study)
@@ -193,6 +205,9 @@ class WorkbenchApp:
         else:
             session.request_run()
         session.planner_request("graph", show=False)
+        if presenter:
+            session.show_message("you are the presenter: students who tick Follow presenter "
+                                 "see what you show", notify=False)
 
     def _disconnect(self, client: Any) -> None:
         with self._lock:
@@ -207,5 +222,6 @@ class WorkbenchApp:
         self.animator.stop()
         for session in self.live_sessions():
             session.close()
+        self.classroom.stop()
         if self.engine_pool is not None:
             self.engine_pool.close()  # runs still in flight finish in their threads

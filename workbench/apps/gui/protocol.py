@@ -90,6 +90,59 @@ class PlaybackView:
 
 
 @dataclass(frozen=True)
+class ClassroomView:
+    """Where a session stands in the class: the presenter (the browser that opened
+    ``/?presenter=TOKEN``), or a student who follows the presenter or not.
+
+    Attributes
+    ----------
+    available : bool
+        The session belongs to a server's class (a session on its own shows nothing).
+    presenter : bool
+        This session is the presenter (it shows who follows instead of the checkbox).
+    following : bool
+        A student's **Follow presenter** is ticked: its controls are read-only.
+    presenter_here : bool
+        A presenter is connected.
+    followers : int
+        How many students follow the presenter.
+    """
+
+    available: bool = False
+    presenter: bool = False
+    following: bool = False
+    presenter_here: bool = False
+    followers: int = 0
+
+
+@dataclass(frozen=True)
+class LessonView:
+    """The lesson step a session shows (``workbench.reports.lessons``): its place, its text
+    and what to look at (Markdown).
+
+    Attributes
+    ----------
+    name, title : str
+        The lesson's file name (``lqr_weights``) and title.
+    index, count : int
+        The step (0-based) and how many the lesson has.
+    heading, text, look_at : str
+        The step's heading, its text and what to look at (Markdown).
+    run : str
+        What the step computes: "vehicle", "graph", "fly", "montecarlo" or "none".
+    """
+
+    name: str
+    title: str
+    index: int
+    count: int
+    heading: str
+    text: str
+    look_at: str
+    run: str = "vehicle"
+
+
+@dataclass(frozen=True)
 class StudyView:
     """A design study to draw: its record (axes, values, base, rows so far) and the metric
     the settings choose now (rows hold every metric: a new choice needs no re-run).
@@ -161,6 +214,19 @@ class Commands(Protocol):
     def import_file(self, name: Any, content: Any) -> bool:
         """Load an uploaded file (checked first); False, with a message, if refused."""
 
+    def follow(self, on: bool) -> None:
+        """Follow the presenter (``on``: this session mirrors it, its controls read-only) or
+        stop (the student keeps a copy of the presenter's settings, in their own session)."""
+
+    def choose_lesson(self, name: str | None) -> bool:
+        """Start the shipped lesson ``name`` at its first step (None: no lesson); False,
+        with a message, if it does not load."""
+
+    def lesson_step(self, delta: int) -> bool:
+        """Go ``delta`` steps on in the lesson (Next: +1, Back: −1) and apply that step's
+        settings as one change, re-run like any other; False if there is no such step or
+        its settings are refused."""
+
 
 class View(Protocol):
     """What the session asks of its panels (always with the session's lock held)."""
@@ -196,6 +262,17 @@ class View(Protocol):
 
     def set_status(self, text: str, *, level: str = "info") -> None:
         """The status line ("info", "warning" or "error")."""
+
+    def set_read_only(self, on: bool, settings: Settings) -> None:
+        """Disable every control but **Follow presenter** (``on``), or give them back as
+        ``settings`` have them."""
+
+    def show_classroom(self, view: ClassroomView) -> None:
+        """The **Follow presenter** checkbox, or the presenter's line (who follows)."""
+
+    def show_lesson(self, view: LessonView | None) -> None:
+        """The Lessons tab: the step's place, heading, text and what to look at (None: no
+        lesson chosen)."""
 
     def set_progress(self, fraction: float | None) -> None:
         """A fraction in [0, 1] on the progress bar, or hide it (None)."""

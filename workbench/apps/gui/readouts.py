@@ -20,8 +20,9 @@ from ...batch import study
 from ...engine.closed_loop import EXCEEDED
 from ...reports.experiments import fmt
 from ...engine.planning import GOAL_REGION
-from ...reports.plots import response_figure
+from ...reports.plots import flat_floor, flat_level, response_figure
 from .settings.study import study_unit, value_text
+from .shared import IdentityCache
 
 PLOT_POINTS = 400
 """Samples per trace sent to the browser: enough for the eye, a fifth of a 10 s run."""
@@ -79,6 +80,23 @@ class PreparedFigure:
         return self.spec["data"]
 
 
+class SharedFigure(PreparedFigure):
+    """A figure serialised once, drawn by any number of plots: the presenter's and its
+    followers' (viser asks each plot handle it is given for ``to_json()``). Its traces
+    are copies, so the plot that made it may go on replacing its own trace data."""
+
+    def __init__(self, spec: dict) -> None:
+        super().__init__({"data": [dict(t) for t in spec["data"]], "layout": spec["layout"]})
+        self._json = pio.to_json(self.spec, validate=False)
+
+    def to_json(self) -> str:
+        return self._json
+
+
+_FIGURES = IdentityCache(16)
+"""Response figures by the results they show (compared by identity) and their layout key."""
+
+
 class _NothingYet:
     """A figure viser draws as nothing: an empty JSON string makes the page render a bare
     ``div``. A plot created with a real (even empty) figure calls plotly.js at once, and
@@ -107,12 +125,32 @@ class ResponsePlot:
 
     def update(self, results: Sequence[Any], labels: Sequence[str], signals: Sequence[str]
                ) -> None:
-        views = [_Thinned(r, PLOT_POINTS) for r in results]
+        """Draw ``results``; a figure of these very result objects already made (by a
+        presenter whose followers draw it too) is sent as it is."""
         states = [n for n in signals if any(n in r.model.state_names for r in results)]
         inputs = [n for n in signals if any(n in r.model.input_names for r in results)
                   and n not in states]
         key = (tuple(labels), tuple(r.model.name for r in results), tuple(states),
                tuple(inputs))
+        made: list[bool] = []
+
+        def render() -> tuple[SharedFigure, float]:
+            made.append(True)
+            return self._render(results, labels, states, inputs, key)
+        figure, aspect = _FIGURES.get(results, key, render)
+        if not made:  # another plot's figure: lay out afresh before changing it in place
+            self._spec, self._key = figure.spec, ()
+        if self.handle.aspect != aspect:
+            self.handle.aspect = aspect
+        self.handle.figure = figure  # viser sends its JSON
+        self.updates += 1
+
+    def _render(self, results: Sequence[Any], labels: Sequence[str], states: list[str],
+                inputs: list[str], key: tuple) -> tuple[SharedFigure, float]:
+        """This plot's figure of ``results`` (laid out anew when the vehicles or signals
+        change, else only its trace data replaced) and the plot's aspect."""
+        views = [_Thinned(r, PLOT_POINTS) for r in results]
+        aspect = self.handle.aspect
         if key != self._key or self._spec is None:
             fig = response_figure(views, states=states, inputs=inputs, labels=labels)
             rows = max(1, math.ceil((len(states) + len(inputs)) / 2))
@@ -120,21 +158,31 @@ class ResponsePlot:
                               uirevision="keep", font={"size": 10}, title=None,
                               legend={"orientation": "h", "y": -0.12 / rows ** 0.5})
             fig.update_annotations(font_size=11)
-            self.handle.aspect = 0.12 + 0.27 * rows  # viser: height = width × aspect
+            aspect = 0.12 + 0.27 * rows  # viser: height = width × aspect
             self._spec, self._key = fig.to_plotly_json(), key
             self._slots = [(j, kind, n) for j, r in enumerate(views)
                            for kind, n in [("state", s) for s in states]
                            + [("input", s) for s in inputs]
                            if n in (r.model.state_names if kind == "state"
                                     else r.model.input_names)]
-        for trace, (j, kind, n) in zip(self._spec["data"], self._slots):
+        ys = []
+        for j, kind, n in self._slots:
             v = views[j]
             y = v.state(n) if kind == "state" else v.input(n)
             if kind == "state" and v.model.is_angle(n):
                 y = np.degrees(y)
-            trace["x"], trace["y"] = np.asarray(v.sim.t, float), np.asarray(y, float)
-        self.handle.figure = PreparedFigure(self._spec)  # viser serialises and sends it
-        self.updates += 1
+            ys.append(np.asarray(y, float))
+        # a subplot whose traces span less than its unit's floor is drawn flat at its value
+        # (workbench.reports.plots.flat_level), as the handouts draw it
+        for kind, n in {(kind, n) for _, kind, n in self._slots}:
+            at = [i for i, slot in enumerate(self._slots) if slot[1:] == (kind, n)]
+            level = flat_level([ys[i] for i in at],
+                               flat_floor(views[self._slots[at[0]][0]].model, kind, n))
+            for i in at if level is not None else ():
+                ys[i] = np.full(len(ys[i]), level)
+        for trace, (j, _, _), y in zip(self._spec["data"], self._slots, ys):
+            trace["x"], trace["y"] = np.asarray(views[j].sim.t, float), y
+        return SharedFigure(self._spec), aspect
 
 
 def metrics_markdown(results: Sequence[Any], labels: Sequence[str], states: Sequence[str]

@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation
 import models
 
 from ...engine.planning import QUADROTOR_AXES
+from .shared import IdentityCache
 
 # -- colours (RGBA) --------------------------------------------------------------------------
 BODY = (52, 101, 164, 255)
@@ -250,9 +251,15 @@ def rotor_thrusts(model: models.Model, u: np.ndarray) -> np.ndarray:
     return omega_sq * p["K_T"] / (u_e[0] / 4)
 
 
+_TRACKS = IdentityCache(16)
+"""Poses by the result they are of: a presenter's run is posed once for all its followers."""
+
+
 def track_from_result(result: Any) -> Track:
-    """Poses along an engine :class:`~workbench.engine.Result`."""
-    return track_from_states(result.model, result.sim.t, result.sim.x, result.sim.u)
+    """Poses along an engine :class:`~workbench.engine.Result` (computed once per result
+    object: :class:`~.shared.IdentityCache`)."""
+    return _TRACKS.get([result], "track", lambda: track_from_states(
+        result.model, result.sim.t, result.sim.x, result.sim.u))
 
 
 def track_from_trajectory(trajectory: Mapping[str, Sequence[float]],
@@ -457,11 +464,18 @@ def workspace_edges(bounds: Sequence[float]) -> np.ndarray:
 
 
 def map_camera(bounds: Sequence[float]) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """(position, look_at) that shows a 3-D map whole: from the −y side (y is left, so x
-    runs left to right), behind its start end and above it."""
+    """(position, look_at) that shows a map whole. A 3-D map: from the −y side (y is left,
+    so x runs left to right), behind its start end and above it. A planar map (its x–z
+    plane at y = 0): square on from −y, a little above its middle (the thesis' 20 × 20 m
+    map from 32 m)."""
     b = np.asarray(bounds, float)
     lo, hi = b[0::2], b[1::2]
     centre, size = (lo + hi) / 2, hi - lo
+    if len(b) == 4:
+        reach = float(max(size[0], size[1]))
+        look_at = np.array([centre[0], 0.0, centre[1]])
+        return (tuple(map(float, look_at + np.array([0.0, -1.6 * reach, 0.2 * reach]))),
+                tuple(map(float, look_at)))
     reach = float(max(size[0], size[1]))
     position = centre + np.array([-0.1 * size[0], -0.5 * size[1] - 0.7 * reach,
                                   0.5 * size[2] + 0.5 * reach])
@@ -484,6 +498,27 @@ def trace_segments(runs: Sequence[Mapping[str, Any]], axes: Sequence[str]
     if not segs:
         return np.zeros((0, 2, 3)), np.zeros((0, 2, 3), np.uint8)
     return np.concatenate(segs), np.concatenate(colors)
+
+
+VEHICLE_FRAME_PAD = 0.5
+"""m around the vehicles' paths the camera keeps in view (a vehicle is about 0.5 m across)."""
+VEHICLE_FRAME_MIN = 1.2
+"""m: the smallest stretch the vehicle camera frames (a vehicle hovering in place)."""
+
+
+def vehicle_camera(points: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(position, look_at) that frames the vehicles' body positions ``points`` (p, 3),
+    display frame: from the −y side and a little above, far enough for the longest extent
+    of their box (padded by :data:`VEHICLE_FRAME_PAD`, at least :data:`VEHICLE_FRAME_MIN`).
+    A 1 m step of the bi-rotor is seen from about 2.7 m."""
+    pts = np.asarray(points, float).reshape(-1, 3)
+    if not len(pts) or not np.isfinite(pts).all():
+        return CAMERAS["vehicle"]
+    lo, hi = pts.min(axis=0) - VEHICLE_FRAME_PAD, pts.max(axis=0) + VEHICLE_FRAME_PAD
+    centre = (lo + hi) / 2
+    reach = float(max((hi - lo).max(), VEHICLE_FRAME_MIN))
+    position = centre + np.array([0.0, -(1.0 * reach + 0.6), 0.3 * reach + 0.3])
+    return tuple(map(float, position)), tuple(map(float, centre))
 
 
 # -- one browser's scene ---------------------------------------------------------------------
@@ -522,10 +557,13 @@ class SceneView:
         """The cover's node mesh (a batched-mesh handle), or None."""
 
     # -- vehicles --------------------------------------------------------------------
-    def set_runs(self, runs: Sequence[tuple[Track, str, bool]]) -> None:
-        """Show these tracks (main first, then the comparison vehicle)."""
+    def set_runs(self, runs: Sequence[tuple[Track, str, bool]]) -> bool:
+        """Show these tracks (main first, then the comparison vehicle). True when the
+        vehicles shown changed (another model, the comparison vehicle on or off): the
+        camera should frame them anew (:meth:`camera`)."""
         layout = tuple((t.model_name, label, partner) for t, label, partner in runs)
-        if layout != self._layout:
+        changed = layout != self._layout
+        if changed:
             for nodes, _ in self._vehicles:
                 nodes.remove(self.scene)
             self._vehicles = []
@@ -544,6 +582,7 @@ class SceneView:
                 TRACE_COLORS[i % len(TRACE_COLORS)], thickness=0.012)
         for i in range(len(self._vehicles), 3):
             self.scene.remove_by_name(f"{self.vehicle_root}/trace{i}")
+        return changed
 
     def duration(self, mode: str) -> float:
         if mode == "planner":
@@ -565,11 +604,15 @@ class SceneView:
         self._proot.visible = mode == "planner"
 
     def camera(self, mode: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-        """(position, look_at) of ``mode``: fixed for the vehicles and planar maps, around
-        the map for a 3-D one (:func:`map_camera`)."""
-        if mode == "planner" and self.dimension == 3 and self.map_bounds:
-            return map_camera(self.map_bounds)
-        return CAMERAS[mode]
+        """(position, look_at) of ``mode``: the vehicles' paths framed
+        (:func:`vehicle_camera`), or the map shown (:func:`map_camera`)."""
+        if mode == "planner":
+            return map_camera(self.map_bounds) if self.map_bounds else CAMERAS[mode]
+        if not self._vehicles:
+            return CAMERAS[mode]
+        lift = np.array([0.0, 0.0, VEHICLE_HEIGHT])  # the vehicles' root frame
+        return vehicle_camera(np.vstack([t.path() + n.offset + lift
+                                         for n, t in self._vehicles]))
 
     def aim_camera(self, camera: Any, mode: str) -> None:
         position, look_at = self.camera(mode)

@@ -9,7 +9,9 @@ module per feature, each with its widgets (build), callbacks (wire) and settings
 * :mod:`.results` — the Response tab (plots, metrics, signals plotted);
 * :mod:`.planner` — Planner, and the Planner tab;
 * :mod:`.study` — the Design study tab;
-* :mod:`.files` — Session (export, import, the settings no control shows).
+* :mod:`.lessons` — the Lessons tab (a guided lesson: Back / Next, the step's text);
+* :mod:`.files` — Session (export, import, the settings no control shows);
+* :mod:`.classroom` — Follow presenter (a student), or who follows (the presenter).
 
 :class:`Panels` puts them on the page, keeps the status line and the progress bar, and is
 what the session sees of them (its :class:`~..protocol.View`). The panels turn the user's
@@ -17,7 +19,9 @@ changes into the session's :class:`~..protocol.Commands`: a change of settings i
 :class:`~..settings.Settings` method handed to ``change``. They never run the engine, hold
 the session's lock or see its worker, and no module here imports the session. Values typed
 outside a slider's range are clipped by the settings and the slider is put back, with a
-message naming the field and range.
+message naming the field and range. While the session follows the presenter, every control
+but Follow presenter is read-only (:meth:`Panels.set_read_only`; each feature's
+:meth:`~.base.FeaturePanel.controls`).
 
 A new feature is a module with a :class:`~.base.FeaturePanel` and one line in
 :meth:`Panels.__init__` (and, if the session shows it something new, a method of
@@ -30,10 +34,15 @@ import threading
 import time
 from typing import Any, Sequence
 
-from ..protocol import Commands, PlannerState, PlaybackView, Progress, ResultsView, StudyView
+import viser
+
+from ..protocol import (ClassroomView, Commands, LessonView, PlannerState, PlaybackView,
+                        Progress, ResultsView, StudyView)
 from ..settings import Settings
 from .base import TITLES, FeaturePanel, Quiet, show_bar
+from .classroom import ClassroomPanel
 from .files import FilesPanel
+from .lessons import LessonsPanel
 from .limits import LimitsPanel
 from .planner import PlannerPanel
 from .playback import PlaybackPanel
@@ -66,8 +75,11 @@ class Panels:
         self.status = gui.add_markdown("Starting…", order=0)
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=False, order=1)
         shared = (gui, commands, self._quiet, self.set_status)
+        self._read_only = False
+        self._last_results: ResultsView | None = None
         # The left panel's folders carry their own order; the results panel's tabs come
-        # in this order (Response, Planner, Design study).
+        # in this order (Response, Planner, Design study, Lessons).
+        self.classroom = ClassroomPanel(*shared)
         self.vehicle = VehiclePanel(*shared)
         self.presets = PresetsPanel(*shared)
         self.weights = WeightsPanel(*shared)
@@ -76,10 +88,11 @@ class Panels:
         self.results = ResultsPanel(*shared)
         self.planner = PlannerPanel(*shared)
         self.study = StudyPanel(*shared)
+        self.lessons = LessonsPanel(*shared)
         self.files = FilesPanel(*shared)
         self.features: tuple[FeaturePanel, ...] = (
-            self.vehicle, self.presets, self.weights, self.limits, self.playback,
-            self.results, self.planner, self.study, self.files)
+            self.classroom, self.vehicle, self.presets, self.weights, self.limits,
+            self.playback, self.results, self.planner, self.study, self.lessons, self.files)
 
         for feature in self.features:
             feature.build(settings)
@@ -108,6 +121,31 @@ class Panels:
             for feature in self.features:
                 feature.sync(settings)
         self.refresh_notes(settings)
+        if self._read_only:
+            self._disable()
+
+    def set_read_only(self, on: bool, settings: Settings) -> None:
+        """Every control but Follow presenter disabled (``on``), or given back: enabled,
+        then synced (each feature disables again what the settings rule out)."""
+        self._read_only = on
+        if on:
+            self._disable()
+            return
+        for feature in self.features:
+            for handle in feature.controls():
+                if isinstance(handle, viser.GuiButtonGroupHandle):
+                    handle.visible = True
+                elif handle.disabled:
+                    handle.disabled = False
+        self.sync(settings)
+
+    def _disable(self) -> None:
+        for feature in self.features:
+            for handle in feature.controls():
+                if isinstance(handle, viser.GuiButtonGroupHandle):
+                    handle.visible = False  # viser cannot disable a button group
+                elif not handle.disabled:
+                    handle.disabled = True
 
     def refresh_notes(self, settings: Settings) -> None:
         """The weights as numbers and the settings no control shows."""
@@ -116,7 +154,19 @@ class Panels:
 
     # -- what the session shows ---------------------------------------------------------
     def show_results(self, view: ResultsView) -> None:
+        self._last_results = view
         self.results.show(view)
+        self.lessons.show_results(view)
+
+    def show_classroom(self, view: ClassroomView) -> None:
+        self.classroom.show(view)
+
+    def show_lesson(self, view: LessonView | None) -> None:
+        self.lessons.show(view)
+        if self._last_results is not None:
+            self.lessons.show_results(self._last_results)  # the plot under a vehicle step
+        if self._read_only:
+            self._disable()
 
     def show_planner(self, state: PlannerState) -> None:
         self.planner.show(state)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import threading
 from typing import Any, Callable
 
+import viser
+
 import models
 
 from ..protocol import Commands, Mutation
@@ -23,6 +25,11 @@ from ..settings.vehicle import CONTROLLER_LABELS
 TITLES = {name: models.SPECS[name].title for name in models.NAMES}
 MODEL_BY_TITLE = {title: name for name, title in TITLES.items()}
 LABEL_BY_CONTROLLER = {v: k for k, v in CONTROLLER_LABELS.items()}
+
+CONTROL_TYPES = (viser.GuiInputHandle, viser.GuiButtonHandle, viser.GuiUploadButtonHandle,
+                 viser.GuiButtonGroupHandle)
+"""The viser handles a user changes something with (what read-only disables; viser cannot
+disable a button group, so read-only hides those)."""
 
 Status = Callable[..., None]
 """``status(text, level="info")``: the status line at the top of the controls."""
@@ -92,6 +99,17 @@ class FeaturePanel:
 
     def refresh(self, settings: Settings) -> None:
         """The notes that follow every change of settings."""
+
+    def controls(self) -> list[Any]:
+        """Every control of this feature — the inputs, buttons and uploads its attributes
+        hold, directly or in a dict, list or tuple — once each: what read-only disables
+        (a feature added later is covered without a line of its own)."""
+        out: dict[int, Any] = {}
+        for value in vars(self).values():
+            items = (value.values() if isinstance(value, dict)
+                     else value if isinstance(value, (list, tuple)) else (value,))
+            out.update((id(h), h) for h in items if isinstance(h, CONTROL_TYPES))
+        return list(out.values())
 
     # -- for the features -----------------------------------------------------------------
     def quietly(self) -> Quiet:

@@ -1,6 +1,6 @@
-"""**Planner**: a shipped map (planar or 3-D), the vehicle that flies it, the graph's seed,
-start and goal, Run plan, the Monte Carlo batch and Cancel; the **Planner** tab holds the
-plan's, the flight's and the batch's numbers."""
+"""The **Planner** tab: a shipped map (planar or 3-D), the vehicle that flies it, the graph's
+seed, start and goal, Run plan, the Monte Carlo batch and Cancel, and under them the plan's,
+the flight's and the batch's numbers — all in the tab a student opens to plan."""
 
 from __future__ import annotations
 
@@ -17,11 +17,11 @@ from .base import MODEL_BY_TITLE, TITLES, FeaturePanel, put
 
 
 class PlannerPanel(FeaturePanel):
-    """The planner's options and jobs (left), its summary (the Planner tab)."""
+    """The planner's options, jobs and summary (the Planner tab)."""
 
     tab = "Planner"
 
-    def build(self, s: Settings) -> None:
+    def build_tab(self, s: Settings) -> None:
         import planner
 
         gui, p = self.gui, s.planner
@@ -31,7 +31,7 @@ class PlannerPanel(FeaturePanel):
             self.set_status(str(exc), level="error")
             planar, spatial = ["thesis"], []
         maps = planar + spatial
-        with gui.add_folder("Planner", order=90, expand_by_default=False):
+        with gui.add_folder("Plan", order=10):
             self.map = gui.add_dropdown(
                 "map", maps, initial_value=p["map"] if p["map"] in maps else maps[0],
                 hint=f"planar (x–z, the bi-rotor): {', '.join(planar)}; 3-D (z up, the "
@@ -52,14 +52,13 @@ class PlannerPanel(FeaturePanel):
             self.goal_3d = gui.add_vector3("goal (x, y, z)", (0.0, 0.0, 0.0), step=0.1,
                                            hint=hint, visible=False)
             self.fly = gui.add_button("Run plan (A-MPC flight)")
+        with gui.add_folder("Monte Carlo batch", order=20):
             self.mc_runs = gui.add_number("Monte Carlo runs per angle", int(p["runs"]),
                                           min=int(RUNS.low), max=int(RUNS.high), step=1)
             self.mc_angles = gui.add_text(_angles_label(2), _angles_text(p["angles_deg"]))
             self.montecarlo = gui.add_button("Run Monte Carlo batch")
-            self.cancel = gui.add_button("Cancel planner job", color="red")
-
-    def build_tab(self, s: Settings) -> None:
-        self.md = self.gui.add_markdown("*regenerate the graph to plan*")
+        self.cancel = gui.add_button("Cancel planner job", color="red", order=30)
+        self.md = gui.add_markdown("*regenerate the graph to plan*", order=40)
 
     def wire(self) -> None:
         change = self.set_options

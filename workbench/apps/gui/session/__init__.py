@@ -4,8 +4,9 @@ playback, and the worker threads that compute them (:class:`Session`).
 A session is assembled from one part per feature, each its own module with its state and
 its commands: :mod:`.base` (settings, lock, status line, owner thread, ``change``),
 :mod:`.results` (engine runs and their results), :mod:`.playback`, :mod:`.files` (presets,
-export, import), :mod:`.planner` and :mod:`.study`. A new feature is a part (a subclass of
-:class:`~.base.SessionBase`) and its name in :class:`Session`'s bases.
+export, import), :mod:`.planner`, :mod:`.study`, :mod:`.lessons` (a guided lesson's steps)
+and :mod:`.classroom` (the presenter and the students who follow it). A new feature is a
+part (a subclass of :class:`~.base.SessionBase`) and its name in :class:`Session`'s bases.
 
 Threads
 -------
@@ -38,7 +39,9 @@ from ..scene import SceneView
 from ..settings import Settings
 from ..settings.study_record import StudyRecord
 from .base import SETTINGS_KEY
+from .classroom import ClassroomPart, FollowerGuard
 from .files import FilesPart
+from .lessons import LessonPart
 from .planner import PlannerPart
 from .playback import PlaybackPart
 from .results import ResultsPart
@@ -47,7 +50,8 @@ from .study import StudyPart
 __all__ = ["SETTINGS_KEY", "Session"]
 
 
-class Session(ResultsPart, PlaybackPart, FilesPart, PlannerPart, StudyPart):
+class Session(ClassroomPart, LessonPart, ResultsPart, PlaybackPart, FilesPart, PlannerPart,
+              StudyPart):
     """One browser's settings, last good results, owner thread, controls and scene.
 
     Parameters
@@ -67,19 +71,27 @@ class Session(ResultsPart, PlaybackPart, FilesPart, PlannerPart, StudyPart):
         A :class:`~workbench.engine.runner.EnginePool` (or anything with its ``run``): the
         engine part of re-runs goes to its worker processes, off this process's GIL.
         None: ``engine.run`` in the owner thread.
+    classroom
+        The server's :class:`~..classroom.Classroom` (None: this session is on its own).
+    presenter
+        This browser opened the presenter's URL (``/?presenter=TOKEN``).
     """
 
     def __init__(self, *, gui: Any, scene: Any, client: Any = None,
                  settings: Settings | None = None, prefix: str = "/wb",
                  on_saved: Callable[["Session"], None] | None = None,
                  debounce_s: float = 0.025, name: str = "session",
-                 engine_pool: Any = None) -> None:
+                 engine_pool: Any = None, classroom: Any = None,
+                 presenter: bool = False) -> None:
         super().__init__(gui=gui, scene=scene, client=client, settings=settings,
                          on_saved=on_saved, debounce_s=debounce_s, name=name,
-                         engine_pool=engine_pool)
+                         engine_pool=engine_pool, classroom=classroom, presenter=presenter)
         with self.lock:
             self.view = SceneView(scene, prefix=prefix)
-            self.panels = Panels(gui, self, self.settings)
+            # the panels' commands are refused while this session follows the presenter
+            self.panels = Panels(gui, FollowerGuard(self), self.settings)
+            self.panels.show_classroom(self.class_view())
+        self.start_presenting()
 
     def saved_state(self) -> tuple[Settings, engine.Result | None, engine.Result | None,
                                    StudyRecord | None]:
@@ -99,5 +111,7 @@ class Session(ResultsPart, PlaybackPart, FilesPart, PlannerPart, StudyPart):
     def close(self) -> None:
         """Stop the owner threads (the browser left); settings/results stay in the store."""
         self._closed = True
+        if self.classroom is not None:
+            self.classroom.leave(self)
         self.worker.stop()
         self.study_worker.stop()

@@ -73,6 +73,10 @@ class SessionBase:
         """Re-run the engine on the current settings (:class:`~.results.ResultsPart`)."""
         raise NotImplementedError
 
+    def _shown(self) -> None:
+        """Something this session shows changed (a presenter's followers will show it:
+        :class:`~.classroom.ClassroomPart`)."""
+
     # -- messages ----------------------------------------------------------------------
     def show_message(self, text: str, *, level: str = "info", notify: bool = True) -> None:
         """Show a line in this browser's status area, and (``notify``) a notification for

@@ -91,12 +91,18 @@ class ResultsPart(SessionBase):
             self.runs_done += 1
             self._show_results()
             self.latencies_ms.append((time.perf_counter() - out.changed_at) * 1e3)
-            self.view.set_runs(self.tracks())
+            if self.view.set_runs(self.tracks()):  # another vehicle: frame it
+                self._frame_vehicles()
             self.playback.time = 0.0
             self._sync_playback()
             self.show_frame()
         if self._on_saved is not None and out.main.status == "ok":
             self._on_saved(self)
+
+    def _frame_vehicles(self) -> None:
+        """Aim this browser's camera at the vehicles shown (in the vehicle view)."""
+        if self.client is not None and self.view_mode == "vehicle":
+            self.view.aim_camera(self.client.camera, "vehicle")
 
     def _run_message(self, out: RunOutcome) -> tuple[str, str, bool]:
         """(text, level, notify) a delivered run shows: its failure, a comparison

@@ -294,6 +294,21 @@ class Settings:
         self.scenario = data
         self.signals = None
 
+    def load_document(self, data: Mapping[str, Any]) -> str | None:
+        """A session document's ``scenario``, ``view`` (compare, signals) and ``planner``
+        as one change (a lesson step's settings: ``workbench.reports.lessons.Step.document``),
+        checked as Import checks a file (:meth:`from_dict`; unchanged on error); the
+        playback speed and the design study's options stay (its metric carried over to a
+        new vehicle)."""
+        new = Settings.from_dict(data)
+        if new.model != self.model:
+            self.study["metric"] = study_options.map_metric(self.study["metric"], self.model,
+                                                            new.model)
+        self.scenario, self.compare, self.signals = new.scenario, new.compare, new.signals
+        if "planner" in data:
+            self.planner = new.planner
+        return None
+
     # -- files -------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         return {"scenario": self.scenario_copy(), "view": {"compare": self.compare,
