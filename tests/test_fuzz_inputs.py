@@ -28,6 +28,7 @@ from controllers import simulate
 from models import ConfigError
 from workbench import Scenario, setup
 from workbench.engine import planning
+from workbench.engine.scenario import _TOP_KEYS as TOP_KEYS  # the file's top-level keys
 from workbench.engine.scenario import MAX_DURATION, MAX_HORIZON
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -262,15 +263,26 @@ def _edge_examples(f):
     return f
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **FUZZ)
 @given(scenario_dicts())
 @_edge_examples
-def test_scenarios_fail_cleanly_or_set_up(fuzz, data):
+def test_random_scenarios_end_in_a_named_error_or_a_valid_run(fuzz, data):
+    """Any generated scenario ends in a ConfigError naming a field of the scenario file (its
+    first part a top-level key, a key the file has — a typo is named as typed — or
+    ``scenario`` itself) or in a run with a known status; :func:`outcome` checks each
+    branch's contract."""
     with fuzz.case():
         kind, value, _ = outcome(data)
+    if kind == "error":
+        root = value.field.split(".")[0].split("[")[0]
+        assert root in TOP_KEYS or root == "scenario" or root in data, value.field
+    else:
+        assert kind == "run" and value.status in ("ok", "diverged", "failed")
     event(f"error {value.field.split('.')[0]}" if kind == "error" else f"run {value.status}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", list(EDGE))
 def test_edge_case(fuzz, case):
     data, expected = EDGE[case]
@@ -365,6 +377,7 @@ def scenario_texts(draw):
         False
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **FUZZ)
 @given(scenario_texts())
 @example(("x = " + "[" * 100_000 + "]" * 100_000, False))
@@ -459,6 +472,7 @@ MAP_EDGE = {
 }
 
 
+@pytest.mark.slow
 @settings(max_examples=300, **FUZZ)
 @given(map_dicts)
 def test_maps_fail_cleanly_or_load(fuzz, data):

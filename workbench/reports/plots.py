@@ -69,7 +69,7 @@ def response_figure(results: Sequence, *, states: Sequence[str] | None = None,
         having = [r for r in results
                   if n in (r.model.state_names if kind == "state" else r.model.input_names)]
         model = having[0].model
-        titles.append(f"{n} ({_unit(model, kind, n)})")
+        titles.append(f"{n} ({signal_unit(model, kind, n)})")
         levels.append(flat_level([signal_values(r, kind, n) for r in having],
                                  flat_floor(model, kind, n)))
     fig = make_subplots(rows=rows, cols=columns, subplot_titles=titles, shared_xaxes=True,
@@ -103,7 +103,7 @@ def signal_values(result, kind: str, name: str) -> np.ndarray:
 def flat_floor(model, kind: str, name: str) -> float:
     """The span below which the signal is flat to rounding (:data:`FLAT_FLOORS`, by its
     display unit)."""
-    return FLAT_FLOORS[_unit(model, kind, name)]
+    return FLAT_FLOORS[signal_unit(model, kind, name)]
 
 
 def flat_level(arrays: Sequence[np.ndarray], floor: float) -> float | None:
@@ -119,7 +119,7 @@ def flat_level(arrays: Sequence[np.ndarray], floor: float) -> float | None:
     return float(np.round(values.mean() / floor) * floor) + 0.0  # + 0.0: no "-0"
 
 
-def _unit(model, kind: str, name: str) -> str:
+def signal_unit(model, kind: str, name: str) -> str:
     """Display unit: angles in degrees, everything else SI."""
     if kind == "input":
         return "N" if name in ("F1", "F2", "U1") else "N·m"
