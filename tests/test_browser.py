@@ -152,6 +152,34 @@ def test_a_3d_map_picked_in_the_browser_is_planned_flown_and_drawn():
         page.screenshot(path=str(shot))
 
 
+def test_a_lesson_in_the_browser_steps_through_its_settings():
+    """Lessons tab → a lesson → its first step is applied and run, its heading and text
+    beside the plot; Next → the next step's settings run and its text shows."""
+    from workbench.reports.lessons import load_lesson
+
+    lesson = load_lesson("lqr_weights")
+    with _one_page("lesson", height=900) as (app, session, page, shot):
+        wait_until(lambda: session.runs_done, 60, "the first run")
+        session.set_playing(False)
+        page.get_by_role("tab", name="Lessons").click()
+        page.locator("xpath=//label[normalize-space(text())='lesson']"
+                     "/ancestor::div[contains(@class,'mantine-Flex-root')][1]"
+                     "//input").first.click()
+        page.get_by_role("option", name=lesson.title).click()
+        wait_until(lambda: session.lesson is not None and session.result.R[2, 2] == 0.01,
+                   60, "the lesson's first step")
+        page.get_by_role("heading", name=lesson.steps[0].heading).wait_for()
+        page.wait_for_function(f"() => ({PLOT_DATA})().length > 10")
+        before = page.evaluate(PLOT_DATA)
+        page.get_by_role("button", name="Next").click()
+        wait_until(lambda: session.lesson.index == 1 and session.result.R[2, 2] == 0.1
+                   and not session.worker.running_kind, 60, "the second step")
+        page.get_by_role("heading", name=lesson.steps[1].heading).wait_for()
+        page.get_by_text("step 2 of", exact=False).first.wait_for()
+        page.wait_for_function(f"before => ({PLOT_DATA})() !== before", arg=before)
+        page.screenshot(path=str(shot))
+
+
 HEATMAP = """() => Array.from(document.querySelectorAll('.js-plotly-plot'))
     .flatMap(gd => (gd.data || []).filter(d => d.type === 'heatmap'))
     .flatMap(d => Array.from(d.text || []).flat())
