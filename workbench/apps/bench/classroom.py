@@ -197,7 +197,7 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
     ``name: number`` pairs."""
     say = log or (lambda _: None)
     changes = 8 if quick else 20
-    values = session_weights(1, 2 * changes + 4)
+    values = session_weights(1, 2 * changes + 6)
     owners = owners_of(values)
     out: dict[str, float] = {}
     say(f"machine: {os.cpu_count()} cores, load average {_loadavg():.2f} before starting")
@@ -207,6 +207,7 @@ def run(*, log: Log = None, quick: bool = False) -> dict[str, float]:
     try:
         presenter = LoadSession(0, server.url, values[0], owners, query=f"?presenter={TOKEN}")
         presenter.ready()
+        presenter.change_next()  # warm-up, not counted: the first change after connecting
         say(f"presenter: sets Q·{WEIGHT} (LQR, {MODEL}, 10 s), waits for its result, "
             f"pauses {PAUSE_S:g} s; {changes} changes alone, then {changes} with "
             f"{FOLLOWERS} followers")

@@ -135,6 +135,7 @@ class ClassroomPart(SessionBase):
             self.show_message("you follow the presenter: untick Follow presenter to change "
                               "settings in your own session", level="warning", notify=False)
             self.panels.sync(self.settings)
+            self.panels.show_lesson(self.lesson)  # a lesson picked is put back too
 
     # -- the presenter ---------------------------------------------------------------------
     def start_presenting(self) -> None:
@@ -152,6 +153,16 @@ class ClassroomPart(SessionBase):
         if applied:
             self._shown()
         return applied
+
+    def request_run(self) -> None:
+        """Re-run the engine; a follower runs nothing of its own (a run asked for as the
+        page connected, say), it shows the presenter's."""
+        if not self.following:
+            super().request_run()
+
+    def planner_request(self, kind: str, *, show: bool = True) -> None:
+        if not self.following:
+            super().planner_request(kind, show=show)
 
     def _job_finished(self, kind: str, cancelled: bool, idle: bool) -> None:
         super()._job_finished(kind, cancelled, idle)
