@@ -13,6 +13,12 @@ FORBIDDEN_ATTRS = {("pickle", "loads"), ("pickle", "load"), ("marshal", "loads")
                    ("yaml", "load"), ("os", "system")}
 
 
+BUILD_TOOLS = {"workbench/apps/export/build.py": ("make", "closed_loop")}
+"""The one module that starts other programs than this interpreter: ``make`` in a folder
+``workbench export`` wrote and the ``closed_loop`` it built (tests and the bench fly it).
+No browser reaches it (:func:`test_no_browser_reaches_the_build_tools`)."""
+
+
 def _sources():
     for pkg in PACKAGES:
         for path in sorted((ROOT / pkg).rglob("*.py")):
@@ -32,6 +38,11 @@ def test_no_code_is_evaluated_from_data():
         own = {t.id for node in ast.walk(tree) if isinstance(node, ast.Assign)
                and _starts_with_interpreter(node.value) for t in node.targets
                if isinstance(t, ast.Name)}  # cmd = [sys.executable, "-m", ...]
+        allowed = BUILD_TOOLS.get(path.relative_to(ROOT).as_posix(), ())
+        named = {t.id for node in ast.walk(tree) if isinstance(node, ast.Assign)
+                 and isinstance(node.value, ast.List) and node.value.elts
+                 and any(a in ast.unparse(node.value.elts[0]) for a in allowed)
+                 for t in node.targets if isinstance(t, ast.Name)}  # args = ["make", …]
         for node in ast.walk(tree):
             if not isinstance(node, ast.Call):
                 continue
@@ -46,7 +57,10 @@ def test_no_code_is_evaluated_from_data():
                     and isinstance(f.value, ast.Name) and f.value.id == "subprocess"):
                 # Subprocesses may only start this interpreter on our own module.
                 args = node.args[0] if node.args else None
-                if not (_starts_with_interpreter(args)
+                tool = (isinstance(args, ast.List) and bool(args.elts)
+                        and any(a in ast.unparse(args.elts[0]) for a in allowed)
+                        or isinstance(args, ast.Name) and args.id in named)
+                if not (_starts_with_interpreter(args) or tool
                         or isinstance(args, ast.Name) and args.id in own):
                     found.append(f"{path.relative_to(ROOT)}:{node.lineno} subprocess")
     assert not found, "code execution from data: " + ", ".join(found)
@@ -61,3 +75,14 @@ def test_the_gui_map_choice_is_never_a_path(name):
     with pytest.raises(ConfigError, match="planner.map"):
         check_map_name(name)
     assert check_map_name("thesis") == "thesis"
+
+
+def test_no_browser_reaches_the_build_tools():
+    """The browser's export writes the folder and zips it; it never builds or runs it: no
+    module of the GUI or the server imports the build tools."""
+    import re
+
+    for path in [*(ROOT / "workbench" / "apps" / "gui").rglob("*.py"),
+                 ROOT / "workbench" / "apps" / "server.py"]:
+        text = path.read_text(encoding="utf-8")
+        assert not re.search(r"export(\.| import )build|from \.build import", text), path
