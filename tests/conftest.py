@@ -22,7 +22,8 @@ KINDS = {
     "install": ("test_install.py",),  # wheels and fresh virtual environments
     "slow": ("test_batch.py", "test_cli.py", "test_fuzz_gui.py", "test_gui.py",
              "test_gui_defaults.py", "test_gui_planner3d.py", "test_gui_study.py",
-             "test_imports.py", "test_library.py", "test_load.py", "test_mpc_quality.py",
+             "test_gui_world.py", "test_imports.py", "test_library.py", "test_load.py",
+             "test_mpc_quality.py",
              "test_planner_flight.py", "test_readme.py", "test_regress.py", "test_runner.py",
              "test_sweep.py"),  # subprocesses, servers, process pools, many closed loops
 }

@@ -34,6 +34,7 @@ from workbench.apps.gui.settings.vehicle import (DURATION, NC, NP, REFERENCE, TA
                                                  has_appendage, position_states)
 from workbench.apps.gui.settings.view import SPEED
 from workbench.apps.gui.settings.weights import LOG_MAX, LOG_MIN, WEIGHT_LOG
+from workbench.apps.gui.settings import world
 
 
 from conftest import make_session as shared_session  # noqa: E402
@@ -74,7 +75,7 @@ def _state(s: Settings) -> str:
 def operations(draw):
     """One mutation as the panels make it, with a browser value."""
     kind = draw(st.sampled_from(["value", "value", "value", "weight", "weight", "choice",
-                                 "model", "speed"]))
+                                 "model", "speed", "world", "world"]))
     if kind == "value":
         model = draw(MODEL)
         key, rng = draw(st.sampled_from(_controls(model)))
@@ -94,6 +95,17 @@ def operations(draw):
     if kind == "model":
         return kind, draw(MODEL), (draw(st.one_of(MODEL, BROWSER.filter(
             lambda v: not isinstance(v, (list, dict))))),)
+    if kind == "world":  # one Disturbances & sensors control, a valid or a browser value
+        key = draw(st.sampled_from(world.CHOICES[:-1]))
+        valid = {"gust": st.booleans(), "axis": st.sampled_from(["x", "y", "z", "pitch",
+                                                                 "roll", "yaw"]),
+                 "estimator": st.sampled_from(world.ESTIMATORS),
+                 "reference": st.sampled_from(world.reference_choices())}.get(
+            key, st.floats(-100, 100))
+        values = {key: draw(st.one_of(valid, BROWSER))}
+        if key == "reference":
+            values["steps"] = {"x": draw(st.one_of(st.floats(-10, 10), BROWSER))}
+        return kind, draw(MODEL), (values,)
     return kind, draw(MODEL), (draw(BROWSER),)
 
 
@@ -107,6 +119,8 @@ def _apply(s: Settings, kind: str, args: tuple):
         return None, s.set_choice(*args)
     if kind == "model":
         return None, s.set_model(*args)
+    if kind == "world":
+        return None, s.set_world(**args[0])
     s.speed, warning = check_number("speed", args[0], SPEED)
     return s.speed, warning
 
@@ -124,7 +138,9 @@ def test_settings_refuse_or_accept_in_range(fuzz, ops):
             except ConfigError as exc:
                 assert exc.field and exc.message
                 assert _state(s) == before, "a refused value changed the settings"
-                if kind in ("value", "speed") or (kind == "weight" and exc.field.endswith("]")):
+                moving = exc.message.startswith("follows")  # a step on a trajectory's state
+                if kind in ("value", "speed") and not moving or (
+                        kind == "weight" and exc.field.endswith("]")):
                     assert "must be" in exc.message and "[" in exc.message  # the range
                 continue
             if kind == "value":
@@ -143,6 +159,9 @@ def test_settings_refuse_or_accept_in_range(fuzz, ops):
                     assert f"weights.{args[0]}[{args[1]}]" in warning
             elif kind == "speed":
                 assert SPEED.low <= value <= SPEED.high
+            elif kind == "world" and warning:
+                assert warning.startswith(("gust.", "turbulence.rms", "noise.level",
+                                           "mass mismatch", "reference.")), warning
             # What the settings hold is always a scenario the engine reads (or refuses
             # with a field-naming error, e.g. a rate limit kept for an MPC switched off).
             try:
@@ -171,6 +190,13 @@ def _handles(panels):
     out += [(f"weights.R[{n}]", h, WEIGHT_LOG) for n, h in panels.weights.r.items()]
     out += [(f"initial.{n}", h, angle_range(n)) for n, h in panels.vehicle.initial.items()]
     out += [(f"reference.{n}", h, REFERENCE) for n, h in panels.vehicle.reference.items()]
+    w = panels.world  # (the gust's sliders with the gust off are only checked, as a limit's)
+    out += [("gust.start", w.start, world.GUST_START), ("gust.duration", w.duration,
+                                                        world.GUST_DURATION),
+            ("gust.magnitude", w.magnitude, world.peak_range(w.axis.value)),
+            ("turbulence.rms", w.turbulence, world.rms_range(w.axis.value)),
+            ("noise.level", w.noise, world.NOISE_LEVEL),
+            ("mass mismatch", w.mass, world.MASS_MISMATCH)]
     return out
 
 

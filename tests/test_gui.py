@@ -246,8 +246,15 @@ def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, sessi
     session.panels.weights.q["theta1"].value = 0.5
     session.panels.limits.tau_on.value = True
     session.panels.limits.tau_max.value = 4.0
-    assert session.wait_idle(30)
+    world = session.panels.world  # and a world: a gust, noisy sensors, a Kalman filter, a
+    world.gust.value = True       # heavier plant (tests/test_gui_world.py: each control)
+    world.noise.value = 0.5
+    world.estimator.value = "kalman"
+    world.mass.value = 10.0
+    assert session.wait_idle(60)
     assert session.result.scenario.limits == {"tau_max": 4.0}
+    assert [e["kind"] for e in session.result.scenario.disturbances] == ["gust"]
+    assert session.result.scenario.estimator == {"kind": "kalman"}
     path = tmp_path / "tuned.json"
     path.write_text(session.export_json())
 
@@ -256,6 +263,9 @@ def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, sessi
     assert headless["weights"] == session.result.to_dict()["weights"]
     assert headless["metrics"]["x"]["settling_time"] == pytest.approx(
         session.result.metrics["x"]["settling_time"], rel=1e-9)
+    ours = session.result.to_dict()
+    for key in ("disturbance_inputs", "estimate", "measurement", "params", "disturbances"):
+        assert headless[key] == ours[key], key
 
     toml = tmp_path / "tuned.toml"
     toml.write_text(session.export_toml())
@@ -270,6 +280,9 @@ def test_export_runs_unchanged_with_workbench_run_and_imports_back(server, sessi
         np.testing.assert_array_equal(other.result.sim.x, session.result.sim.x)
         assert other.panels.weights.q["theta1"].value == pytest.approx(0.5)
         assert other.panels.limits.tau_on.value is True
+        ow = other.panels.world
+        assert (ow.gust.value, ow.noise.value, ow.estimator.value, ow.mass.value) == \
+            (True, 0.5, "kalman", 10.0)
         assert not other.import_text("{not json", filename="broken.json")
         assert "import" in other.message and other.settings.to_dict() == session.settings.to_dict()
     finally:

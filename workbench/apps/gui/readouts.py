@@ -20,7 +20,8 @@ from ...batch import study
 from ...engine.closed_loop import EXCEEDED
 from ...reports.experiments import fmt
 from ...engine.planning import GOAL_REGION
-from ...reports.plots import response_figure
+from ...reports.plots import (disturbance_axes, response_figure, world_series,
+                              world_traces)
 from .settings.study import study_unit, value_text
 
 PLOT_POINTS = 400
@@ -50,6 +51,15 @@ class _Thinned:
         self._r, self._idx = result, idx
         self.model, self.scenario = result.model, result.scenario
         self.sim = SimpleNamespace(t=result.sim.t[idx])
+        # The world's series (plots.world_series reads them), thinned alike.
+        self.x_ref = result.x_ref
+        self.reference_trajectory = self._rows(getattr(result, "reference_trajectory", None))
+        self.disturbance_inputs = self._rows(getattr(result, "disturbance_inputs", None))
+        self.sim.measurement = self._rows(getattr(result.sim, "measurement", None))
+        self.sim.estimate = self._rows(getattr(result.sim, "estimate", None))
+
+    def _rows(self, table: Any) -> np.ndarray | None:
+        return None if table is None else np.asarray(table)[self._idx]
 
     def state(self, name: str) -> np.ndarray:
         return self._r.state(name)[self._idx]
@@ -111,11 +121,14 @@ class ResponsePlot:
         states = [n for n in signals if any(n in r.model.state_names for r in results)]
         inputs = [n for n in signals if any(n in r.model.input_names for r in results)
                   and n not in states]
+        pushed = disturbance_axes(views)
+        world = tuple((tuple(world_traces(v, states)), tuple(disturbance_axes([v])))
+                      for v in views)
         key = (tuple(labels), tuple(r.model.name for r in results), tuple(states),
-               tuple(inputs))
+               tuple(inputs), tuple(pushed), world)
         if key != self._key or self._spec is None:
             fig = response_figure(views, states=states, inputs=inputs, labels=labels)
-            rows = max(1, math.ceil((len(states) + len(inputs)) / 2))
+            rows = max(1, math.ceil((len(states) + len(inputs) + bool(pushed)) / 2))
             fig.update_layout(height=None, margin={"t": 40, "l": 45, "r": 10, "b": 60},
                               uirevision="keep", font={"size": 10}, title=None,
                               legend={"orientation": "h", "y": -0.12 / rows ** 0.5})
@@ -132,6 +145,11 @@ class ResponsePlot:
             y = v.state(n) if kind == "state" else v.input(n)
             if kind == "state" and v.model.is_angle(n):
                 y = np.degrees(y)
+            trace["x"], trace["y"] = np.asarray(v.sim.t, float), np.asarray(y, float)
+        for trace in self._spec["data"][len(self._slots):]:  # the world's (plots._add_world)
+            meta = trace["meta"]
+            v = views[meta["run"]]
+            y = world_series(v, meta["world"], meta["name"])
             trace["x"], trace["y"] = np.asarray(v.sim.t, float), np.asarray(y, float)
         self.handle.figure = PreparedFigure(self._spec)  # viser serialises and sends it
         self.updates += 1
@@ -167,7 +185,42 @@ def _metrics_block(r: Any, label: str, states: Sequence[str]) -> str:
                   f"run {r.wall_time * 1e3:.0f} ms"]
     if inputs:
         lines += ["", f"inputs beyond bounds (N, N·m): {', '.join(inputs)}"]
+    world = world_markdown(r)
+    if world:
+        lines += ["", world]
     return "\n".join(lines)
+
+
+WORLD_KEYS = ("disturbances", "noise", "estimator", "plant_params")
+"""Scenario keys of the world (issue 19): with any of them (or a moving reference) the
+metrics add the world's summary line."""
+
+
+def world_markdown(r: Any) -> str:
+    """The world's summary of result ``r`` (thesis-notes R16) — body angle RMS, tracking RMS,
+    the disturbance's peak and recovery, the estimate's and the raw reading's RMS error —
+    or "" for a run in still air with exact states and a step (the figures then say
+    nothing the table does not)."""
+    scn = r.scenario
+    if not (any(getattr(scn, k, None) for k in WORLD_KEYS)
+            or getattr(r, "reference_trajectory", None) is not None):
+        return ""
+    s = r.summary
+    parts = [f"body angle RMS {fmt(s.get('body_angle_rms_deg'), 3)}°",
+             f"tracking RMS {fmt(s.get('tracking_rms_m'), 3)} m"]
+    if r.disturbances:
+        recovery = s.get("disturbance_recovery_s")
+        parts.append(f"disturbance peak {fmt(s.get('disturbance_peak_m'), 3)} m, "
+                     f"{fmt(s.get('disturbance_peak_deg'), 3)}°, recovery "
+                     + ("not within the run" if recovery is None
+                        else f"{fmt(recovery, 3)} s"))
+    if s.get("estimate_rms") is not None:
+        parts.append(f"estimate error RMS {fmt(s['estimate_rms'], 3)} m, "
+                     f"{fmt(s.get('estimate_rms_deg'), 3)}°")
+    if s.get("measurement_rms") is not None:
+        parts.append(f"raw reading error RMS {fmt(s['measurement_rms'], 3)} m, "
+                     f"{fmt(s.get('measurement_rms_deg'), 3)}°")
+    return "world: " + "; ".join(parts)
 
 
 def excess_text(r: Any, name: str) -> str:

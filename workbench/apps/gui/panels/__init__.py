@@ -9,7 +9,9 @@ module per feature, each with its widgets (build), callbacks (wire) and settings
 * :mod:`.results` — the Response tab (plots, metrics, signals plotted);
 * :mod:`.planner` — Planner, and the Planner tab;
 * :mod:`.study` — the Design study tab;
-* :mod:`.files` — Session (export, import, the settings no control shows).
+* :mod:`.files` — Session (export, import, the settings no control shows);
+* :mod:`.world` — Disturbances & sensors (gust, turbulence, noise, estimator, mass
+  mismatch, reference choice).
 
 :class:`Panels` puts them on the page, keeps the status line and the progress bar, and is
 what the session sees of them (its :class:`~..protocol.View`). The panels turn the user's
@@ -42,6 +44,7 @@ from .results import ResultsPanel
 from .study import StudyPanel
 from .vehicle import VehiclePanel
 from .weights import WeightsPanel
+from .world import WorldPanel
 
 __all__ = ["Panels", "TITLES"]
 
@@ -77,9 +80,10 @@ class Panels:
         self.planner = PlannerPanel(*shared)
         self.study = StudyPanel(*shared)
         self.files = FilesPanel(*shared)
+        self.world = WorldPanel(*shared, vehicle=self.vehicle)
         self.features: tuple[FeaturePanel, ...] = (
             self.vehicle, self.presets, self.weights, self.limits, self.playback,
-            self.results, self.planner, self.study, self.files)
+            self.results, self.planner, self.study, self.files, self.world)
 
         for feature in self.features:
             feature.build(settings)

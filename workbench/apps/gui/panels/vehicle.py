@@ -93,8 +93,11 @@ class VehiclePanel(FeaturePanel):
         put(self.compare, s.compare)
         for name, h in self.initial.items():
             put(h, s.initial(name))
-        for name, h in self.reference.items():
-            put(h, s.reference(name))
+        moving = s.moving_states()  # a trajectory or time table: no step (the slider
+        for name, h in self.reference.items():  # keeps its value for "reference = step")
+            h.disabled = name in moving
+            if name not in moving:
+                put(h, s.reference(name))
         np_, nc = s.horizons()
         put(self.np_, np_)
         put(self.nc, nc)

@@ -16,7 +16,9 @@ together, one setter per change a control makes:
 * :mod:`.planner` — the planner's options (a map is a shipped name:
   :func:`planner.maps.load_shipped_map`);
 * :mod:`.study` — the design study's options; :mod:`.study_record` — a study the session
-  keeps, and its check on import.
+  keeps, and its check on import;
+* :mod:`.world` — Disturbances & sensors: gust, turbulence, noise level, estimator, mass
+  mismatch, reference choice, and the scenario keys each writes.
 
 Every setter clips a value outside its control's range and returns the warning to show
 (naming the field and the allowed range); a value that is not a number raises
@@ -35,7 +37,7 @@ from models import ConfigError
 from ....engine import defaults, results
 from ....engine.defaults import MPC_MODES
 from ....engine.scenario import CONTROLLERS, Scenario, partner_model, transfer
-from . import planner as planner_options, study as study_options
+from . import planner as planner_options, study as study_options, world
 from .fields import FieldRange, check_number
 from .vehicle import (BODY_ANGLE, HOVER_ANGLE, angle_states, comparison_scenario,
                       default_horizons, default_scenario, position_states)
@@ -126,18 +128,29 @@ class Settings:
                 if k in ("bryson", "scaling")]
         out += [f"mpc.{k} = {v!r}" for k, v in s.get("mpc", {}).items() if k not in ("Np", "Nc")]
         shown = set(angle_states(self.model)) | set(position_states(self.model))
-        for table in ("initial", "reference"):
+        shown_reference = shown | {"trajectory"}  # the reference dropdown: a shipped name
+        for table, names in (("initial", shown), ("reference", shown_reference)):
             out += [f"{table}.{k} = {v!r}" for k, v in s.get(table, {}).items()
-                    if k not in shown]
-        return out
+                    if k not in names or isinstance(v, Mapping)]  # a time table: no slider
+        return out + world.extras(s)
 
     def initial(self, state: str) -> float:
         """Initial value of an angle (deg) the slider shows: the scenario's, else hover."""
         return float(self.scenario.get("initial", {}).get(state, HOVER_ANGLE.get(state, 0.0)))
 
     def reference(self, state: str) -> float:
-        """Set point of a position (m) the slider shows: the scenario's, else hover (0)."""
-        return float(self.scenario.get("reference", {}).get(state, 0.0))
+        """Set point of a position (m) the slider shows: the scenario's step, else hover (0;
+        also for a state whose reference moves, :meth:`moving_states`)."""
+        value = self.scenario.get("reference", {}).get(state, 0.0)
+        return float(value) if isinstance(value, (int, float)) else 0.0
+
+    def moving_states(self) -> tuple[str, ...]:
+        """States whose reference moves (a time table or the trajectory): no step slider."""
+        return world.moving_states(self.model, self.scenario.get("reference", {}))
+
+    def world_controls(self) -> world.WorldControls:
+        """What the Disturbances & sensors controls show (:func:`~.world.controls`)."""
+        return world.controls(self.scenario)
 
     def plotted_models(self) -> list[str]:
         """The vehicles the plots show: this one, and its comparison vehicle if on."""
@@ -168,6 +181,10 @@ class Settings:
             if not self.scenario.get("initial"):
                 self.scenario["initial"] = {body: 5.0}
             self.signals = None
+            np_, nc = self.horizons()
+            if nc > np_:  # a control horizon kept from a vehicle with a longer Np
+                self.scenario.setdefault("mpc", {})["Nc"] = np_
+                return f"mpc.Nc: must not exceed Np = {np_} steps of {model_name}; using {np_}"
         return None
 
     def set_choice(self, key: str, value: str) -> str | None:
@@ -227,6 +244,9 @@ class Settings:
         ``reference.x``, ``limits.tau_max``, ``mpc.Np`` …), clipped to ``rng``."""
         v, warning = check_number(key, value, rng)
         table, _, name = key.rpartition(".")
+        if table == "reference":
+            world.check_step(self.scenario, name)  # a moving state has no step
+        old_duration = float(self.scenario.get("duration", 10.0))
         if key == "mpc.Nc":
             np_ = self.horizons()[0]
             if v > np_:
@@ -235,6 +255,8 @@ class Settings:
         target[name] = int(v) if rng.integer else v
         if key == "mpc.Np" and self.horizons()[1] > v:
             self.scenario["mpc"]["Nc"] = int(v)
+        if key == "duration":
+            world.follow_duration(self.scenario, old_duration)
         return v, warning
 
     def set_limit(self, key: str, on: bool, value: Any, rng: FieldRange) -> str | None:
@@ -259,6 +281,16 @@ class Settings:
         the settings are unchanged).
         """
         self.planner, warning = planner_options.updated(self.planner, values)
+        return warning
+
+    def set_world(self, **values: Any) -> str | None:
+        """The Disturbances & sensors controls as the panel sends them — ``gust`` (on/off),
+        ``axis``, ``start``, ``magnitude``, ``duration``, ``turbulence`` (RMS), ``noise``
+        (level), ``estimator``, ``mass`` (mismatch, %), ``reference`` (``step`` or a
+        shipped trajectory) with ``steps`` (the step sliders, by position) — written to
+        the scenario's keys by :func:`~.world.updated` (ConfigError naming the control:
+        the settings are unchanged)."""
+        self.scenario, warning = world.updated(self.scenario, values)
         return warning
 
     def set_study_axis(self, index: int, axis: Any) -> str | None:
@@ -290,6 +322,7 @@ class Settings:
         data = copy.deepcopy(dict(data))
         if preset is not None and "preset" not in data:
             data["preset"] = preset
+        world.check_loaded(data)  # a trajectory by a shipped name only: before it is read
         Scenario.from_dict(copy.deepcopy(data))  # raises ConfigError naming the field
         self.scenario = data
         self.signals = None
