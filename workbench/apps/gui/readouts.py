@@ -20,7 +20,7 @@ from ...batch import study
 from ...engine.closed_loop import EXCEEDED
 from ...reports.experiments import fmt
 from ...engine.planning import GOAL_REGION
-from ...reports.plots import flat_floor, flat_level, response_figure
+from ...reports.plots import disturbance_axes, drawn_values, figure_traces, response_figure
 from .settings.study import study_unit, value_text
 from .shared import IdentityCache
 
@@ -51,6 +51,15 @@ class _Thinned:
         self._r, self._idx = result, idx
         self.model, self.scenario = result.model, result.scenario
         self.sim = SimpleNamespace(t=result.sim.t[idx])
+        # The world's series (plots.world_series reads them), thinned alike.
+        self.x_ref = result.x_ref
+        self.reference_trajectory = self._rows(getattr(result, "reference_trajectory", None))
+        self.disturbance_inputs = self._rows(getattr(result, "disturbance_inputs", None))
+        self.sim.measurement = self._rows(getattr(result.sim, "measurement", None))
+        self.sim.estimate = self._rows(getattr(result.sim, "estimate", None))
+
+    def _rows(self, table: Any) -> np.ndarray | None:
+        return None if table is None else np.asarray(table)[self._idx]
 
     def state(self, name: str) -> np.ndarray:
         return self._r.state(name)[self._idx]
@@ -109,13 +118,14 @@ class _NothingYet:
 
 class ResponsePlot:
     """One plotly element; the figure is laid out by :func:`workbench.reports.plots.response_figure`
-    when the set of vehicles or signals changes, otherwise only trace data are replaced."""
+    when the set of vehicles, signals or the world's traces changes, otherwise only trace
+    data are replaced (the world's too: disturbance, moving reference, reading, estimate)."""
 
     def __init__(self, gui: Any) -> None:
         self.handle = gui.add_plotly(_NothingYet(), aspect=1.0)
         self._key: tuple = ()
         self._spec: dict | None = None
-        self._slots: list[tuple[int, str, str]] = []
+        self._traces: list[tuple[int, str, str]] = []
         self.updates = 0
 
     @property
@@ -130,6 +140,7 @@ class ResponsePlot:
         states = [n for n in signals if any(n in r.model.state_names for r in results)]
         inputs = [n for n in signals if any(n in r.model.input_names for r in results)
                   and n not in states]
+        # The world's traces follow from the results themselves (cached by identity).
         key = (tuple(labels), tuple(r.model.name for r in results), tuple(states),
                tuple(inputs))
         made: list[bool] = []
@@ -147,40 +158,27 @@ class ResponsePlot:
 
     def _render(self, results: Sequence[Any], labels: Sequence[str], states: list[str],
                 inputs: list[str], key: tuple) -> tuple[SharedFigure, float]:
-        """This plot's figure of ``results`` (laid out anew when the vehicles or signals
-        change, else only its trace data replaced) and the plot's aspect."""
+        """This plot's figure of ``results`` (laid out anew when the vehicles, signals or
+        the world's traces change, else only its trace data replaced) and the plot's
+        aspect."""
         views = [_Thinned(r, PLOT_POINTS) for r in results]
+        pushed = disturbance_axes(views)
+        traces = figure_traces(views, states, inputs, pushed)
+        layout = (key, tuple(traces))
         aspect = self.handle.aspect
-        if key != self._key or self._spec is None:
+        if layout != self._key or self._spec is None:
             fig = response_figure(views, states=states, inputs=inputs, labels=labels)
-            rows = max(1, math.ceil((len(states) + len(inputs)) / 2))
+            rows = max(1, math.ceil((len(states) + len(inputs) + len(pushed)) / 2))
             fig.update_layout(height=None, margin={"t": 40, "l": 45, "r": 10, "b": 60},
                               uirevision="keep", font={"size": 10}, title=None,
                               legend={"orientation": "h", "y": -0.12 / rows ** 0.5})
             fig.update_annotations(font_size=11)
             aspect = 0.12 + 0.27 * rows  # viser: height = width × aspect
-            self._spec, self._key = fig.to_plotly_json(), key
-            self._slots = [(j, kind, n) for j, r in enumerate(views)
-                           for kind, n in [("state", s) for s in states]
-                           + [("input", s) for s in inputs]
-                           if n in (r.model.state_names if kind == "state"
-                                    else r.model.input_names)]
-        ys = []
-        for j, kind, n in self._slots:
-            v = views[j]
-            y = v.state(n) if kind == "state" else v.input(n)
-            if kind == "state" and v.model.is_angle(n):
-                y = np.degrees(y)
-            ys.append(np.asarray(y, float))
-        # a subplot whose traces span less than its unit's floor is drawn flat at its value
-        # (workbench.reports.plots.flat_level), as the handouts draw it
-        for kind, n in {(kind, n) for _, kind, n in self._slots}:
-            at = [i for i, slot in enumerate(self._slots) if slot[1:] == (kind, n)]
-            level = flat_level([ys[i] for i in at],
-                               flat_floor(views[self._slots[at[0]][0]].model, kind, n))
-            for i in at if level is not None else ():
-                ys[i] = np.full(len(ys[i]), level)
-        for trace, (j, _, _), y in zip(self._spec["data"], self._slots, ys):
+            self._spec, self._key, self._traces = fig.to_plotly_json(), layout, traces
+        # in response_figure's order, flat-to-rounding subplots drawn flat at their value
+        # (workbench.reports.plots.drawn_values), as the handouts and the CLI draw them
+        for trace, (j, _, _), y in zip(self._spec["data"], self._traces,
+                                       drawn_values(views, self._traces)):
             trace["x"], trace["y"] = np.asarray(views[j].sim.t, float), y
         return SharedFigure(self._spec), aspect
 
@@ -215,7 +213,42 @@ def _metrics_block(r: Any, label: str, states: Sequence[str]) -> str:
                   f"run {r.wall_time * 1e3:.0f} ms"]
     if inputs:
         lines += ["", f"inputs beyond bounds (N, N·m): {', '.join(inputs)}"]
+    world = world_markdown(r)
+    if world:
+        lines += ["", world]
     return "\n".join(lines)
+
+
+WORLD_KEYS = ("disturbances", "noise", "estimator", "plant_params")
+"""Scenario keys of the world (issue 19): with any of them (or a moving reference) the
+metrics add the world's summary line."""
+
+
+def world_markdown(r: Any) -> str:
+    """The world's summary of result ``r`` (thesis-notes R16) — body angle RMS, tracking RMS,
+    the disturbance's peak and recovery, the estimate's and the raw reading's RMS error —
+    or "" for a run in still air with exact states and a step (the figures then say
+    nothing the table does not)."""
+    scn = r.scenario
+    if not (any(getattr(scn, k, None) for k in WORLD_KEYS)
+            or getattr(r, "reference_trajectory", None) is not None):
+        return ""
+    s = r.summary
+    parts = [f"body angle RMS {fmt(s.get('body_angle_rms_deg'), 3)}°",
+             f"tracking RMS {fmt(s.get('tracking_rms_m'), 3)} m"]
+    if r.disturbances:
+        recovery = s.get("disturbance_recovery_s")
+        parts.append(f"disturbance peak {fmt(s.get('disturbance_peak_m'), 3)} m, "
+                     f"{fmt(s.get('disturbance_peak_deg'), 3)}°, recovery "
+                     + ("not within the run" if recovery is None
+                        else f"{fmt(recovery, 3)} s"))
+    if s.get("estimate_rms") is not None:
+        parts.append(f"estimate error RMS {fmt(s['estimate_rms'], 3)} m, "
+                     f"{fmt(s.get('estimate_rms_deg'), 3)}°")
+    if s.get("measurement_rms") is not None:
+        parts.append(f"raw reading error RMS {fmt(s['measurement_rms'], 3)} m, "
+                     f"{fmt(s.get('measurement_rms_deg'), 3)}°")
+    return "world: " + "; ".join(parts)
 
 
 def excess_text(r: Any, name: str) -> str:

@@ -5,6 +5,8 @@ module per feature, each with its widgets (build), callbacks (wire) and settings
 * :mod:`.vehicle` — Vehicle, Initial angles & reference steps, MPC horizons, Simulation;
 * :mod:`.presets` — Teaching presets (``workbench reproduce``'s cases);
 * :mod:`.weights` — Weights (log₁₀); :mod:`.limits` — Appendage limits;
+* :mod:`.world` — Disturbances & sensors (gust, turbulence, noise, estimator, mass
+  mismatch, reference choice);
 * :mod:`.playback` — Playback (scene, play, time, speed);
 * :mod:`.results` — the Response tab (plots, metrics, signals plotted);
 * :mod:`.planner` — Planner, and the Planner tab;
@@ -51,6 +53,7 @@ from .results import ResultsPanel
 from .study import StudyPanel
 from .vehicle import VehiclePanel
 from .weights import WeightsPanel
+from .world import WorldPanel
 
 __all__ = ["Panels", "TITLES"]
 
@@ -84,6 +87,7 @@ class Panels:
         self.presets = PresetsPanel(*shared)
         self.weights = WeightsPanel(*shared)
         self.limits = LimitsPanel(*shared)
+        self.world = WorldPanel(*shared, vehicle=self.vehicle)  # hands back its step sliders
         self.playback = PlaybackPanel(*shared)
         self.results = ResultsPanel(*shared)
         self.planner = PlannerPanel(*shared)
@@ -92,7 +96,8 @@ class Panels:
         self.files = FilesPanel(*shared)
         self.features: tuple[FeaturePanel, ...] = (
             self.classroom, self.vehicle, self.presets, self.weights, self.limits,
-            self.playback, self.results, self.planner, self.study, self.lessons, self.files)
+            self.world, self.playback, self.results, self.planner, self.study, self.lessons,
+            self.files)
 
         for feature in self.features:
             feature.build(settings)
