@@ -100,6 +100,87 @@ def test_reproduce_unknown_experiment():
     assert p.returncode == 2 and p.stderr.startswith("error: experiment:")
 
 
+def test_the_gusty_world_flies_each_appendage_vehicle_beside_its_partner():
+    """The experiment beyond the thesis (issue 19): every appendage vehicle's case has its
+    conventional partner in the very same world (the engine's partner rule), under both
+    presets, and every claim compares two of its cases in a figure the engine computes."""
+    import models
+    from workbench.batch.study import BENEFIT_SUMMARY, summary_keys
+    from workbench.engine.scenario import partner_of
+    from workbench.reports.experiments import get_experiment, runs
+
+    exp = get_experiment("gusty_world")
+    assert exp.kind == "figure" and exp.presets == ["thesis", "consistent"]
+    cases = {r["vehicle"]: r["scenario"] for r in runs(exp)}
+    named = {c["key"]: c for c in exp.data["cases"]}
+    partners = {c["partner_of"]: c["key"] for c in exp.data["cases"] if "partner_of" in c}
+    worlds = set()
+    for key, scenario in cases.items():
+        if scenario["model"] in models.CONVENTIONAL_OF:
+            assert key in partners, key  # every appendage vehicle flies beside its partner
+            partner = cases[partners[key]]
+            expected = partner_of(scenario)
+            expected.pop("preset")
+            assert partner == expected
+            assert partner["disturbances"] == scenario["disturbances"]
+            worlds.add(tuple(e["kind"] for e in scenario["disturbances"])
+                       + (scenario.get("estimator", {}).get("kind"),))
+    assert {"gust"} <= {w[0] for w in worlds} and ("gust", "turbulence", "ekf") in worlds
+    assert {cases[k]["model"] for k in cases} == set(models.NAMES)
+    for check in exp.data["checks"]:
+        for side in (check["left"], check["right"]):
+            model = cases[side["case"]]["model"]
+            group, _, key = side["metric"].partition(".")
+            assert group == "summary" and key in summary_keys(model) and key in BENEFIT_SUMMARY
+        assert named[check["left"]["case"]]  # the left side is a case of the file
+
+
+def test_a_claim_beyond_the_thesis_is_computed_from_its_runs(tmp_path):
+    """A figure experiment's claims are the runs' own figures compared, per preset; a
+    ``partner_of`` case flies the partner; naming a case that is not there is an error."""
+    from models import ConfigError
+    from workbench.engine import run
+    from workbench.engine.scenario import Scenario
+    from workbench.reports.experiments import Experiment, fmt, runs
+    from workbench.reports.reproduce import evaluate
+
+    gust = {"kind": "gust", "axis": "x", "start": 0.5, "duration": 0.5, "magnitude": 4.0}
+    data = {"id": "t", "title": "t", "kind": "figure", "presets": ["thesis", "consistent"],
+            "base": {"duration": 2.0},
+            "cases": [{"key": "app", "label": "app", "scenario": {
+                           "model": "birotor_appendage", "controller": "ampc",
+                           "disturbances": [gust]}},
+                      {"key": "conv", "label": "conv", "partner_of": "app"}],
+            "checks": [{"text": "tilts less", "op": "<",
+                        "left": {"case": "app", "metric": "summary.disturbance_peak_deg"},
+                        "right": {"case": "conv", "metric": "summary.disturbance_peak_deg"}},
+                       {"text": "works no harder", "op": "<=",
+                        "left": {"case": "app", "metric": "summary.thrust_effort"},
+                        "right": {"case": "conv", "metric": "summary.thrust_effort"}}],
+            "plots": [{"title": "p", "cases": ["app", "conv"], "states": ["x", "theta1"],
+                       "inputs": []}]}
+    exp = Experiment("t", "t", "figure", data, tmp_path)
+    section = evaluate(exp)
+    scenarios = {r["vehicle"]: r["scenario"] for r in runs(exp)}
+    assert scenarios["conv"]["model"] == "birotor"
+    assert scenarios["conv"]["disturbances"] == scenarios["app"]["disturbances"]
+    outcomes = {(text, preset): outcome for text, preset, outcome in section.checks}
+    for preset in exp.presets:
+        res = {k: run(Scenario.from_dict({**s, "preset": preset})) for k, s in scenarios.items()}
+        for chk in data["checks"]:
+            key = chk["left"]["metric"].partition(".")[2]
+            a, b = res["app"].summary[key], res["conv"].summary[key]
+            holds = a < b if chk["op"] == "<" else a <= b
+            assert outcomes[(chk["text"], preset)] == (
+                f"{fmt(a)} {chk['op']} {fmt(b)}: {'confirmed' if holds else 'not confirmed'}")
+    fig = section.figures[0]
+    assert "disturbance x (N)" in [a.text for a in fig.layout.annotations]
+    data["cases"][1]["partner_of"] = "ap"
+    with pytest.raises(ConfigError) as err:
+        runs(exp)
+    assert err.value.field == "t.cases[1].partner_of" and "'app'" in err.value.message
+
+
 def test_bench_json_lqr_keys():
     p = workbench("bench", "--json", "--only", "lqr", "--quick")
     assert p.returncode == 0, p.stderr

@@ -11,7 +11,7 @@ import pytest
 from models import ConfigError
 from workbench.apps.cli import main
 from workbench.apps.gui.settings import Settings
-from workbench.engine import planning
+from workbench.engine import planning, run
 from workbench.engine.scenario import Scenario
 from workbench.reports import markdown
 from workbench.reports.lessons import (LESSON_DIR, PLANNER_KEYS, RUNS, load_lesson,
@@ -100,6 +100,18 @@ BAD = {
     "no steps": (HEAD, "steps"),
     "unknown top key": (HEAD + 'titel = "x"\n' + STEP, "titel"),
     "bad toml": ('title = "t\n', ""),
+    "disturbances not a list": (HEAD + _step('disturbances = { kind = "gust" }\n'),
+                                "steps[0].settings.disturbances"),
+    "a bad event": (HEAD + _step('disturbances = [{ kind = "gust", axis = "roll", start = 1.0, '
+                                 'duration = 0.5, magnitude = 1.0 }]\n'),
+                    "steps[0].settings.disturbances[0].axis"),
+    "noise not a table": (HEAD + _step("noise = 0.01\n"), "steps[0].settings.noise"),
+    "noise on a state the vehicle lacks, after a model change":
+        (HEAD + _step("noise = { theta2 = 0.5 }\n") + _step('model = "birotor"\n'
+                                                           "noise = { theta9 = 1 }\n"),
+         "steps[1].settings.noise.theta9"),
+    "an unknown estimator": (HEAD + _step('estimator = { kind = "luenberger" }\n'),
+                             "steps[0].settings.estimator.kind"),
 }
 
 
@@ -151,6 +163,72 @@ def test_each_step_applies_on_top_of_the_previous_one(tmp_path):
     assert steps[4].planner["map"] == "wall_window" and steps[4].planner["start"] is None
     assert steps[4].planner_model() == "quadrotor_appendage"
     assert steps[3].changes == {"model": "birotor"}
+
+
+GUST_EVENT = ('{ kind = "gust", axis = "x", start = 0.5, duration = 0.5, magnitude = %s }')
+
+
+def test_the_world_merges_by_its_rules(tmp_path):
+    """``noise``, ``estimator`` and ``plant_params`` merge key by key like every table; the
+    ``disturbances`` list is replaced as a whole by a step that gives it (``[]`` calms the
+    air); a reference's time table replaces that state's reference; a new model keeps the
+    events and the noise on the states it has."""
+    text = HEAD + "".join([
+        _step("disturbances = [%s, %s]\nnoise = { x = 0.01, theta2 = 0.5 }\n"
+              'estimator = { kind = "kalman" }\nplant_params = { m = 0.8 }\n'
+              "reference = { x = 1.0, z = 0.5 }\n" % (GUST_EVENT % 2.0, GUST_EVENT % 3.0)),
+        _step("disturbances = [%s]\nnoise = { theta1 = 0.5 }\n"
+              'estimator = { kind = "ekf" }\nplant_params = { M = 1.6 }\n'
+              "reference = { z = { t = [0.0, 1.0], value = [0.0, 0.5] } }\n"
+              % (GUST_EVENT % 4.0)),
+        _step('model = "birotor"\n'),
+        _step("disturbances = []\n"),
+    ])
+    steps = load_lesson(_write(tmp_path, text, "world")).steps
+    first, second, conventional, calm = (s.scenario for s in steps)
+    assert [e["magnitude"] for e in first["disturbances"]] == [2.0, 3.0]
+    assert [e["magnitude"] for e in second["disturbances"]] == [4.0]  # replaced, not merged
+    assert second["noise"] == {"x": 0.01, "theta2": 0.5, "theta1": 0.5}
+    assert second["estimator"] == {"kind": "ekf"}
+    assert second["plant_params"] == {"m": 0.8, "M": 1.6}
+    assert second["reference"] == {"x": 1.0, "z": {"t": [0.0, 1.0], "value": [0.0, 0.5]}}
+    assert conventional["disturbances"] == second["disturbances"]
+    assert conventional["noise"] == {"x": 0.01, "theta1": 0.5}  # θ2 is not the bi-rotor's
+    assert "disturbances" not in Scenario.from_dict(dict(calm)).to_dict()
+
+
+def test_a_step_under_a_gust_shows_its_world_figures_and_the_disturbance(tmp_path):
+    """A compare step meeting a gust: its table holds the world's figures of both runs as
+    the engine computed them, and its plot the applied force as a trace of its own."""
+    from workbench.reports.handout import run_step
+
+    text = HEAD + _step('duration = 2.0\ncontroller = "ampc"\ncompare = true\n'
+                        "disturbances = [%s]\n" % (GUST_EVENT % 4.0),
+                        look='signals = ["x", "theta1"]\n')
+    step = load_lesson(_write(tmp_path, text, "gusty")).steps[0]
+    outcome = run_step(step)
+    assert outcome.ok and len(outcome.rows) == 2
+    results = [run(Scenario.from_dict(dict(step.scenario))),
+               run(Scenario.from_dict(step.comparison_scenario()))]
+    for row, r in zip(outcome.rows, results):
+        cells = dict(zip(outcome.header, row))
+        assert cells["body angle RMS (°)"] == f"{r.summary['body_angle_rms_deg']:.2f}"
+        assert cells["body-angle peak (°)"] == f"{r.summary['disturbance_peak_deg']:.2f}"
+        assert cells["position peak (m)"] == f"{r.summary['disturbance_peak_m']:.3f}"
+        assert "estimate RMS (m)" not in cells  # no estimator ran
+    fig = outcome.figures[0]
+    titles = [a.text for a in fig.layout.annotations]
+    assert titles[-1] == "disturbance x (N)"  # after the states and inputs
+    axis = f"x{len(titles)}"
+    traces = [t for t in fig.data if t.xaxis == axis]
+    assert len(traces) == 2
+    for trace, r in zip(traces, results):
+        assert list(trace.y) == list(r.disturbance_inputs[:, 0])
+        assert max(trace.y) == pytest.approx(4.0, rel=1e-3)  # the gust's peak, for both
+    calm = load_lesson(_write(tmp_path, HEAD + _step("duration = 1.0\n"), "calm")).steps[0]
+    still = run_step(calm)
+    assert "body angle RMS (°)" not in still.header
+    assert not any(a.text.startswith("disturbance") for a in still.figures[0].layout.annotations)
 
 
 HANDOUT = """title = "A short <lesson>"

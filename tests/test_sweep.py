@@ -141,6 +141,59 @@ def test_benefit_is_ours_over_the_partners_with_the_rules_for_missing_figures():
     assert st.benefit(5.0, 4.0, status=("diverged", "diverged")) is None
 
 
+def test_the_world_figures_have_ratios_with_their_rules():
+    """Every world figure is smaller-is-better; a recovery that never comes loses like a
+    settling time; two runs that both stay within rounding of level have no ratio."""
+    for key in ("body_angle_rms_deg", "disturbance_peak_deg", "disturbance_peak_m",
+                "disturbance_recovery_s", "tracking_rms_m", "estimate_rms"):
+        assert key in st.BENEFIT_SUMMARY and key in st.summary_keys("birotor_appendage")
+    assert st.benefit_verdict(st.benefit(1.0, 2.0)) == "helps"
+    quiet = st.BENEFIT_QUIET["body_angle_rms_deg"]
+    assert st.benefit(5e-10, 2e-12, quiet=quiet) is None  # a vertical gust: θ1 never moved
+    assert st.benefit(5e-10, 2.0, quiet=quiet) == 2.5e-10  # ours level, the partner's not
+    ours = {"status": "ok", "metrics": {}, "summary": {"disturbance_recovery_s": None,
+                                                       "body_angle_rms_deg": 1.0}}
+    partner = {"status": "ok", "metrics": {}, "summary": {"disturbance_recovery_s": 3.0,
+                                                          "body_angle_rms_deg": 2.0}}
+    b = st.benefits(ours, partner, "birotor_appendage")
+    assert b["benefit.summary.disturbance_recovery_s"] == math.inf  # ours never recovered
+    assert b["benefit.summary.body_angle_rms_deg"] == 0.5
+    assert b["benefit.summary.estimate_rms"] is None  # no estimator ran
+
+
+def test_a_grid_addresses_one_event_and_the_partner_meets_it(tmp_path):
+    """``disturbances[0].magnitude`` sets the first event of the base's list, the others
+    untouched; the partner flies the same events; a stronger gust pushes both further."""
+    base = {"model": "birotor_appendage", "controller": "ampc", "duration": 3.0,
+            "disturbances": [{"kind": "gust", "axis": "x", "start": 0.5, "duration": 0.5,
+                              "magnitude": 2.0},
+                             {"kind": "step", "axis": "pitch", "start": 2.5, "duration": 0.1,
+                              "magnitude": 0.05}]}
+    study = st.Study.from_dict({"base": base, "grid": {"disturbances[0].magnitude": [1.0, 3.0]},
+                                "study": {"partner": True,
+                                          "metrics": ["summary.disturbance_peak_m"]}})
+    for point, magnitude in zip(study.points(), (1.0, 3.0)):
+        ours, partner = study.scenario(point), study.partner_scenario(point)
+        assert ours["disturbances"][0]["magnitude"] == magnitude
+        assert ours["disturbances"][1] == base["disturbances"][1]
+        assert partner["model"] == "birotor" and partner["disturbances"] == ours["disturbances"]
+    assert study.base["disturbances"][0]["magnitude"] == 2.0  # the base is not changed
+    result = st.run_study(study, out=tmp_path / "out", processes=0)
+    rows = {r["disturbances[0].magnitude"]: r for r in result.rows}
+    for prefix in ("", "partner."):
+        assert rows[3.0][f"{prefix}summary.disturbance_peak_m"] > \
+            rows[1.0][f"{prefix}summary.disturbance_peak_m"] > 0
+    for row in rows.values():
+        assert row["benefit.summary.disturbance_peak_m"] == pytest.approx(
+            row["summary.disturbance_peak_m"] / row["partner.summary.disturbance_peak_m"])
+    lines = st.summary_text(study, result.rows).splitlines()
+    head = next(line for line in lines if line.startswith("grid key"))
+    line = next(line for line in lines if line.startswith("disturbances[0].magnitude"))
+    end = head.index("value") + len("value")
+    assert line[:end].endswith(" 1")  # a long key keeps its value under the value column
+    assert _csv_rows(tmp_path / "out" / "results.csv")[0]["disturbances[0].magnitude"] == "1.0"
+
+
 def test_the_summary_keys_a_study_offers_are_the_engines():
     for name in models.NAMES:
         r = run(Scenario(model=name, duration=0.2))
@@ -171,6 +224,31 @@ BAD_STUDIES = {
                                  "study.metrics"),
     "not TOML": ("[base\n", "study"),
 }
+GUST = ('[[base.disturbances]]\nkind = "gust"\naxis = "x"\nstart = 1.0\nduration = 0.5\n'
+        'magnitude = 2.0\n')
+BAD_STUDIES.update({  # grid keys into a list: one event of [[base.disturbances]]
+    "an index past the list's end": ("[base]\n" + GUST + '[grid]\n'
+                                     '"disturbances[1].magnitude" = [1.0]\n',
+                                     'grid."disturbances[1].magnitude"'),
+    "an index into a base without events": ('[base]\n[grid]\n'
+                                            '"disturbances[0].magnitude" = [1.0]\n',
+                                            'grid."disturbances[0].magnitude"'),
+    "a list without an index": ("[base]\n" + GUST + '[grid]\n'
+                                '"disturbances.magnitude" = [1.0]\n',
+                                'grid."disturbances.magnitude"'),
+    "an index that is no number": ("[base]\n" + GUST + '[grid]\n'
+                                   '"disturbances[a].magnitude" = [1.0]\n',
+                                   'grid."disturbances[a].magnitude"'),
+    "an index on a table": ('[base]\n[grid]\n"params[0]" = [1.0]\n', 'grid."params[0]"'),
+    "an index on a number": ('[base]\ninitial = { theta1 = 5.0 }\n[grid]\n'
+                             '"initial.theta1[0]" = [1.0]\n', 'grid."initial.theta1[0]"'),
+    "an unknown field of the event": ("[base]\n" + GUST + '[grid]\n'
+                                      '"disturbances[0].magnitdue" = [1.0]\n',
+                                      'grid."disturbances[0].magnitdue"'),
+    "a refused event value": ("[base]\n" + GUST + '[grid]\n'
+                              '"disturbances[0].axis" = ["x", "roll"]\n',
+                              'grid."disturbances[0].axis"'),
+})
 
 
 @pytest.mark.parametrize("name", sorted(BAD_STUDIES))
@@ -399,10 +477,37 @@ def test_a_run_the_cancel_stopped_is_no_row_and_resume_runs_it(tmp_path, monkeyp
     assert {r["status"] for r in whole.rows} <= {"ok", "diverged"}
 
 
+def _runs(study: st.Study) -> int:
+    return len(study.points()) + len({study.partner_key(p) for p in study.points()})
+
+
 def test_the_shipped_study_is_valid_and_affordable():
     study = st.Study.from_file(st.study_path("appendage_benefit"))
     assert set(study.grid) == {"params.m", "params.l", "initial.theta1", "controller",
                                "preset"}
     assert set(study.grid["controller"]) == {"lqr", "ampc"} and study.partner
-    runs = len(study.points()) + len({study.partner_key(p) for p in study.points()})
-    assert runs <= 300
+    assert _runs(study) <= 300
+
+
+def test_the_shipped_gust_studies_are_valid_and_affordable():
+    """gust_benefit (issue 19): gust magnitude × appendage mass × LQR/A-MPC × both presets,
+    partner on, every report metric a world figure; turbulence_benefit: turbulence through
+    noisy sensors. In both the partner meets the very same events, and the same noise on
+    the states it has."""
+    gust = st.Study.from_file(st.study_path("gust_benefit"))
+    assert set(gust.grid) == {"disturbances[0].magnitude", "params.m", "controller", "preset"}
+    assert set(gust.grid["controller"]) == {"lqr", "ampc"} and gust.partner
+    assert set(gust.grid["preset"]) == {"thesis", "consistent"}
+    assert gust.base["disturbances"][0]["kind"] == "gust"
+    turbulence = st.Study.from_file(st.study_path("turbulence_benefit"))
+    assert turbulence.base["disturbances"][0]["kind"] == "turbulence"
+    assert turbulence.base["noise"] and turbulence.partner
+    for study, most in ((gust, 100), (turbulence, 200)):
+        assert {m.split(".")[0] for m in study.metrics} == {"summary"}
+        assert all(m.removeprefix("summary.") in st.BENEFIT_SUMMARY for m in study.metrics)
+        assert _runs(study) <= most
+        for point in study.points()[:: max(1, len(study.points()) // 7)]:
+            ours, partner = study.scenario(point), study.partner_scenario(point)
+            assert partner["disturbances"] == ours["disturbances"]
+            assert partner.get("noise", {}) == {k: v for k, v in ours.get("noise", {}).items()
+                                            if k != "theta2"}

@@ -9,7 +9,10 @@ An experiment is one of three kinds:
     rows × vehicles × columns of metrics, each with the thesis value, a tolerance and,
     where the thesis differs for a known reason, a note;
 ``figure``
-    named cases plotted together, with summary columns and checks of the thesis' claims.
+    named cases plotted together, with summary columns and checks of the thesis' claims. A
+    case with ``partner_of = "<key>"`` flies the conventional partner of an earlier case
+    (:func:`~workbench.engine.scenario.partner_of`: the vehicle without the appendage in the
+    same world, as a design study's partner), its own ``scenario`` on top.
 
 Every kind may list ``presets``: the runs are repeated under each, the first one is
 compared with the thesis, the others are reported beside it. ``checks`` compare two
@@ -27,9 +30,10 @@ from typing import Any, Callable
 
 import static
 from models import ConfigError
+from models.errors import did_you_mean
 
 from ..engine.closed_loop import Result, run
-from ..engine.scenario import Scenario
+from ..engine.scenario import Scenario, partner_of
 
 EXPERIMENT_DIR = static.folder("experiments")
 """Folder of the experiment files, found through the installed package."""
@@ -132,12 +136,34 @@ def runs(exp: Experiment) -> list[dict]:
                                  "axis_index": ai, "vehicle": veh["key"],
                                  "vehicle_label": veh.get("label", veh["key"]), "scenario": s})
     else:
+        by_key: dict[str, dict] = {}
         for ci, case in enumerate(d["cases"]):
             scn = deep_merge(base, case.get("scenario", {}))
-            runs.append({"row": case["label"], "row_index": ci, "axis": None, "axis_index": 0,
-                         "vehicle": case.get("key", case["label"]),
-                         "vehicle_label": case["label"], "scenario": scn})
+            if "partner_of" in case:
+                scn = deep_merge(_partner(exp, ci, case["partner_of"], by_key),
+                                 case.get("scenario", {}))
+            run_ = {"row": case["label"], "row_index": ci, "axis": None, "axis_index": 0,
+                    "vehicle": case.get("key", case["label"]), "vehicle_label": case["label"],
+                    "scenario": scn}
+            by_key[run_["vehicle"]] = scn
+            runs.append(run_)
     return runs
+
+
+def _partner(exp: Experiment, index: int, key: Any, earlier: dict[str, dict]) -> dict:
+    """The conventional partner's scenario of the earlier case ``key`` (without a preset:
+    the experiment's presets apply)."""
+    fld = f"{exp.id}.cases[{index}].partner_of"
+    if key not in earlier:
+        raise ConfigError(fld, f"{key!r} is not the key of an earlier case"
+                          f"{did_you_mean(str(key), tuple(earlier))}; earlier: "
+                          f"{', '.join(earlier) or 'none'}")
+    try:
+        scn = partner_of(earlier[key])
+    except ConfigError as exc:
+        raise ConfigError(fld, f"{exc.field}: {exc.message}") from None
+    scn.pop("preset", None)
+    return scn
 
 
 @dataclass

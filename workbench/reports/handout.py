@@ -90,7 +90,7 @@ def _vehicle(step: Step, cancel: Any) -> StepOutcome:
     states = [n for n in signals if any(n in r.model.state_names for r in results)]
     inputs = [n for n in signals if n not in states]
     fig = response_figure(results, labels=labels, states=states or None,
-                          inputs=inputs or None, title="")
+                          inputs=inputs or None, title="", disturbances=True)
     lines = []
     for r, lab in zip(results, labels):
         over = exceeded(r)
@@ -109,9 +109,11 @@ def _positions_and_angles(results: list[Result]) -> list[str]:
 
 def _response_table(results: list[Result], labels: list[str], states: list[str],
                     inputs: list[str]) -> tuple[list[str], list[list[str]]]:
-    """Per run: for each state its settling time and range, for each input its range,
-    the thrust effort and total variation and the bounds exceeded (display units: degrees,
-    m, N, N·m)."""
+    """Per run: for each state its settling time and range, for each input its range, the
+    world's figures where a run has them (:data:`WORLD_COLUMNS`: under disturbances the
+    body angle's RMS and peak, the position's peak and the recovery time; with an estimator
+    its RMS error), the thrust effort and total variation and the bounds exceeded (display
+    units: degrees, m, N, N·m)."""
     model = results[0].model
     header = ["run", "status"]
     for n in states:
@@ -119,6 +121,12 @@ def _response_table(results: list[Result], labels: list[str], states: list[str],
                            "state", n)
         header += [f"{n} settles (s)", f"{n} range ({unit})"]
     header += [f"{n} range ({signal_unit(model, 'input', n)})" for n in inputs]
+    disturbed = any(r.disturbances for r in results)
+    world = [(head, key, digits) for head, key, digits in WORLD_COLUMNS
+             if (disturbed and key != "estimate_rms")
+             or (key == "estimate_rms" and any(r.summary.get(key) is not None
+                                               for r in results))]
+    header += [head for head, _, _ in world]
     header += ["thrust effort (N·s)", "thrust variation (N)", "bounds exceeded"]
     rows = []
     for r, lab in zip(results, labels):
@@ -132,10 +140,23 @@ def _response_table(results: list[Result], labels: list[str], states: list[str],
                                                                       r.model.is_angle(n))]
         for n in inputs:
             row.append(_range(r.input(n), False) if n in r.model.input_names else "—")
+        for _, key, digits in world:
+            v = r.summary.get(key)
+            row.append("—" if v is None else f"{v:.{digits}f}")
         row += [f"{r.summary['thrust_effort']:.2f}",
                 f"{r.summary['thrust_total_variation']:.1f}", ", ".join(exceeded(r)) or "none"]
         rows.append(row)
     return header, rows
+
+
+WORLD_COLUMNS = (("body angle RMS (°)", "body_angle_rms_deg", 2),
+                 ("body-angle peak (°)", "disturbance_peak_deg", 2),
+                 ("position peak (m)", "disturbance_peak_m", 3),
+                 ("recovery (s)", "disturbance_recovery_s", 2),
+                 ("estimate RMS (m)", "estimate_rms", 4))
+"""(column, summary key, decimals) of the world's figures in a step's table: the body angle
+RMS and the disturbance figures when a run meets disturbances, the estimate's error when an
+estimator ran (recovery "—": never within the run)."""
 
 
 def _range(values: np.ndarray, angle: bool) -> str:

@@ -25,13 +25,19 @@ A lesson is data, ``static/lessons/NAME.toml`` (or any file of that form)::
 
 ``settings`` holds scenario keys exactly as a scenario file has them (model, preset,
 controller, duration, plant, sample_time, output_dt, weights, initial, reference, limits,
-params, mpc, lqr, name, description: :mod:`workbench.engine.scenario`), ``compare`` and
-the ``planner`` table. **A step's settings apply on top of the previous step's**: the first
-step starts from the engine's defaults (:class:`~workbench.engine.scenario.Scenario`:
-birotor_appendage, thesis, LQR, 10 s from hover), compare off and :data:`PLANNER_DEFAULTS`;
-a value replaces the one before, a table (``weights``, ``initial``, ``reference``,
-``limits``, ``params``, ``mpc``, ``lqr``, ``planner``) merges key by key — so a lesson can
-change one thing at a time. As in the browser, three changes carry more with them:
+params, mpc, lqr, disturbances, noise, estimator, plant_params, name, description:
+:mod:`workbench.engine.scenario`), ``compare`` and the ``planner`` table. **A step's
+settings apply on top of the previous step's**: the first step starts from the engine's
+defaults (:class:`~workbench.engine.scenario.Scenario`: birotor_appendage, thesis, LQR, 10 s
+from hover, still air, exact sensors), compare off and :data:`PLANNER_DEFAULTS`; a value
+replaces the one before, a table (:data:`SCENARIO_TABLES`: ``weights``, ``initial``,
+``reference``, ``limits``, ``params``, ``mpc``, ``lqr``, ``noise``, ``estimator``,
+``plant_params``; and ``planner``) merges key by key — so a lesson can change one thing at a
+time. A reference merges by state: a state's time table ``{t = [...], value = [...]}``
+replaces that state's reference as a whole. ``disturbances`` is a list of events
+(``[[steps.settings.disturbances]]``): a step that gives it replaces the whole list
+(``disturbances = []`` calms the air again). As in the browser, three changes carry more
+with them:
 
 * a new ``model`` carries the settings so far over to that vehicle by name
   (:func:`~workbench.engine.scenario.transfer`) before the step's own apply;
@@ -89,7 +95,11 @@ VIEW_KEYS = ("compare", "planner")
 """Settings keys beyond a scenario's: what the browser adds."""
 SETTINGS_KEYS = tuple(f.name for f in fields(Scenario)) + VIEW_KEYS
 """The keys of a step's ``settings``: a scenario file's and :data:`VIEW_KEYS`."""
-SCENARIO_TABLES = ("weights", "initial", "reference", "limits", "params", "mpc", "lqr")
+SCENARIO_TABLES = ("weights", "initial", "reference", "limits", "params", "mpc", "lqr",
+                   "noise", "estimator", "plant_params")
+"""Scenario tables a step merges key by key into the settings before it."""
+SCENARIO_LISTS = ("disturbances",)
+"""Scenario lists a step replaces as a whole."""
 RUNS = ("vehicle", "graph", "fly", "montecarlo", "none")
 """What a step computes (``run``); the planner's three are the browser's planner jobs."""
 PLANNER_RUNS = ("graph", "fly", "montecarlo")
@@ -344,6 +354,10 @@ def apply_settings(scenario: Mapping[str, Any], compare: bool,
     for table in SCENARIO_TABLES:
         if table in changes and not isinstance(changes[table], Mapping):
             raise ConfigError(table, "must be a table")
+    for key in SCENARIO_LISTS:
+        if key in changes and not isinstance(changes[key], list):
+            raise ConfigError(key, "must be a list of events ([[steps.settings."
+                              f"{key}]] tables), replaced as a whole")
     if "model" in changes and changes["model"] != out.get("model", "birotor_appendage"):
         if changes["model"] not in models.NAMES:
             raise ConfigError("model", f"{str(changes['model'])[:60]!r} is not one of "

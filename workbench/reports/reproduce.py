@@ -249,7 +249,8 @@ def _run_figure(exp: Experiment, runner: Runner) -> tuple[list[Cell], list, list
             if results:
                 figures.append(response_figure(results, states=plot.get("states"),
                                                inputs=plot.get("inputs", []), labels=labels,
-                                               title=f"{plot['title']} — preset {preset}"))
+                                               title=f"{plot['title']} — preset {preset}",
+                                               disturbances=True))
     return cells, checks, figures
 
 

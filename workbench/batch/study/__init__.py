@@ -32,24 +32,25 @@ The partner
 from __future__ import annotations
 
 from ...engine.scenario import partner_of
-from .benefit import (BENEFIT_STEP, BENEFIT_SUMMARY, BENEFIT_TIE, RATIO_CLIP, benefit,
+from .benefit import (BENEFIT_CENSORED, BENEFIT_QUIET, BENEFIT_STEP, BENEFIT_SUMMARY,
+                      BENEFIT_TIE, RATIO_CLIP, benefit,
                       benefit_verdict, benefits, cell_text, shared_states)
 from .design import BODY_ANGLE, DESIGN_AXES, design_axis_key, design_study
 from .report import (heatmap_data, heatmap_figure, json_safe, metric_column, panel_table,
                      panel_text, panels, summary_table, summary_text, write_report)
 from .run import StudyResult, flatten, make_row, run_study
-from .spec import (DEFAULT_METRICS, DEGREE_METRICS, MAX_POINTS, SCALARS, STEP_METRICS,
-                   STUDY_DIR, STUDY_KEYS, STUDY_OPTIONS, TABLES, Point, Study, shipped_studies,
-                   study_path, summary_keys)
+from .spec import (DEFAULT_METRICS, DEGREE_METRICS, LISTS, MAX_POINTS, SCALARS, STEP_METRICS,
+                   STUDY_DIR, STUDY_KEYS, STUDY_OPTIONS, TABLES, Point, Study, grid_path,
+                   shipped_studies, study_path, summary_keys)
 from .store import MemoryStore, ResultStore
 
 __all__ = [
-    "BENEFIT_STEP", "BENEFIT_SUMMARY", "BENEFIT_TIE", "BODY_ANGLE", "DEFAULT_METRICS",
-    "DEGREE_METRICS", "DESIGN_AXES", "MAX_POINTS", "RATIO_CLIP", "SCALARS", "STEP_METRICS",
-    "STUDY_DIR", "STUDY_KEYS", "STUDY_OPTIONS", "TABLES", "MemoryStore", "Point",
-    "ResultStore", "Study", "StudyResult", "benefit", "benefit_verdict", "benefits",
-    "cell_text", "design_axis_key", "design_study", "flatten", "heatmap_data",
-    "heatmap_figure", "json_safe", "make_row", "metric_column", "panel_table", "panel_text",
-    "panels", "partner_of", "run_study", "shared_states", "shipped_studies", "study_path",
-    "summary_keys", "summary_table", "summary_text", "write_report",
+    "BENEFIT_CENSORED", "BENEFIT_QUIET", "BENEFIT_STEP", "BENEFIT_SUMMARY", "BENEFIT_TIE",
+    "BODY_ANGLE", "DEFAULT_METRICS", "DEGREE_METRICS", "DESIGN_AXES", "LISTS", "MAX_POINTS",
+    "MemoryStore", "Point", "RATIO_CLIP", "ResultStore", "SCALARS", "STEP_METRICS", "STUDY_DIR",
+    "STUDY_KEYS", "STUDY_OPTIONS", "Study", "StudyResult", "TABLES", "benefit", "benefit_verdict",
+    "benefits", "cell_text", "design_axis_key", "design_study", "flatten", "grid_path",
+    "heatmap_data", "heatmap_figure", "json_safe", "make_row", "metric_column", "panel_table",
+    "panel_text", "panels", "partner_of", "run_study", "shared_states", "shipped_studies",
+    "study_path", "summary_keys", "summary_table", "summary_text", "write_report",
 ]

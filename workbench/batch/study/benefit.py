@@ -12,13 +12,29 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import models
 
+from ...engine.metrics import QUIET_BAND
+
 BENEFIT_STEP = ("settling_time", "overshoot_pct", "steady_state_error_pct")
 """Per-state metrics with a benefit ratio (smaller is better), for the states both vehicles
 have."""
-BENEFIT_SUMMARY = ("thrust_effort", "thrust_effort_sq", "thrust_total_variation")
-"""Summary values with a benefit ratio (smaller is better). ``cost_integral`` has none: its
-weights Q, R differ between the vehicles (the appendage's states and torque are weighted
-too), so the ratio would compare different costs."""
+BENEFIT_SUMMARY = ("thrust_effort", "thrust_effort_sq", "thrust_total_variation",
+                   "body_angle_rms_deg", "disturbance_peak_deg", "disturbance_peak_m",
+                   "disturbance_recovery_s", "tracking_rms_m", "estimate_rms")
+"""Summary values with a benefit ratio; for every one of them smaller is better (less rotor
+work, a steadier body, a smaller excursion under the disturbances, a quicker recovery, a
+closer track, a closer estimate). ``cost_integral`` has none: its weights Q, R differ
+between the vehicles (the appendage's states and torque are weighted too), so the ratio
+would compare different costs. ``measurement_rms`` has none: it is the sensor's noise, the
+same for both."""
+BENEFIT_CENSORED = ("settling_time", "disturbance_recovery_s")
+"""Times whose None means "never within the run" (never settled, never recovered): a None
+loses against a number (:func:`benefit`'s ``censored``)."""
+BENEFIT_QUIET = {"body_angle_rms_deg": math.degrees(QUIET_BAND),
+                 "disturbance_peak_deg": math.degrees(QUIET_BAND),
+                 "disturbance_peak_m": QUIET_BAND, "tracking_rms_m": QUIET_BAND}
+"""Below these (their units: degrees, m) a world figure is rounding, not motion (a vertical
+gust leaves a bi-rotor's θ1 at 1e-10°, ``metrics.QUIET_BAND``): when both runs stay below,
+the ratio of two rounding errors would be noise, so there is none."""
 BENEFIT_TIE = 0.01
 """A ratio within 1 % of 1 counts as a tie in the summary (settling times move in steps of
 the output sample)."""
@@ -58,7 +74,7 @@ def shared_states(model_names: Iterable[str]) -> list[str]:
 
 
 def benefit(ours: Any, partner: Any, *, status: tuple[str, str] = ("ok", "ok"),
-            censored: bool = False) -> float | None:
+            censored: bool = False, quiet: float = 0.0) -> float | None:
     """The appendage's benefit in one metric: ours / partner's (smaller is better, so
     < 1 means the appendage helps).
 
@@ -74,6 +90,9 @@ def benefit(ours: Any, partner: Any, *, status: tuple[str, str] = ("ok", "ok"),
         The metric is a settling time, whose None means "never settled within the run":
         ours None and partner's a number → inf; the reverse → 0; both None → None. For
         other metrics a None on either side gives None (no values to compare).
+    quiet : float
+        Both |ours| and |partner's| at most this (> 0): None, nothing moved to compare
+        (:data:`BENEFIT_QUIET`).
 
     Returns
     -------
@@ -91,6 +110,8 @@ def benefit(ours: Any, partner: Any, *, status: tuple[str, str] = ("ok", "ok"),
         return math.inf if ours is None else 0.0
     ours, partner = float(ours), float(partner)
     if not (math.isfinite(ours) and math.isfinite(partner)):
+        return None
+    if quiet > 0.0 and abs(ours) <= quiet and abs(partner) <= quiet:
         return None
     if partner == 0.0:
         return 1.0 if ours == 0.0 else math.inf
@@ -110,11 +131,12 @@ def benefits(ours: Mapping[str, Any], partner: Mapping[str, Any], model: str
             out[f"benefit.{state}.{metric}"] = benefit(
                 ours_metrics.get(state, {}).get(metric),
                 partner_metrics.get(state, {}).get(metric), status=status,
-                censored=metric == "settling_time")
+                censored=metric in BENEFIT_CENSORED)
     ours_summary, partner_summary = ours.get("summary", {}), partner.get("summary", {})
     for key in BENEFIT_SUMMARY:
-        out[f"benefit.summary.{key}"] = benefit(ours_summary.get(key), partner_summary.get(key),
-                                                status=status)
+        out[f"benefit.summary.{key}"] = benefit(
+            ours_summary.get(key), partner_summary.get(key), status=status,
+            censored=key in BENEFIT_CENSORED, quiet=BENEFIT_QUIET.get(key, 0.0))
     return out
 
 

@@ -184,9 +184,11 @@ def panel_text(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
     table = panel_table(study, rows)
     columns = [metric_column(study, m) for m in study.metrics]
     width = max([5] + [len(_panel_title(t["panel"])) for t in table]) + 2
-    head = f"{'panel':<{width}}" + "".join(f"{c.removeprefix('benefit.'):>26}" for c in columns)
-    sub = f"{'':<{width}}" + "".join(f"{'helps hurts median':>26}" if study.partner
-                                     else f"{'median':>26}" for _ in columns)
+    names = [c.removeprefix("benefit.") for c in columns]
+    widths = [max(26, len(n) + 2) for n in names]  # a long name keeps its column apart
+    head = f"{'panel':<{width}}" + "".join(f"{n:>{w}}" for n, w in zip(names, widths))
+    sub = f"{'':<{width}}" + "".join(f"{'helps hurts median':>{w}}" if study.partner
+                                     else f"{'median':>{w}}" for w in widths)
     lines = [head, sub]
     for t in table:
         cells = []
@@ -195,7 +197,8 @@ def panel_text(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
             med = cell_text(e["median"], study.partner)
             cells.append(f"{_pct(e['helps']):>5} {_pct(e['hurts']):>5} {med:>6}"
                          if study.partner else med)
-        lines.append(f"{_panel_title(t['panel']):<{width}}" + "".join(f"{c:>26}" for c in cells))
+        lines.append(f"{_panel_title(t['panel']):<{width}}"
+                     + "".join(f"{c:>{w}}" for c, w in zip(cells, widths)))
     return "\n".join(lines)
 
 
@@ -235,8 +238,11 @@ def _panels_over(study: Study) -> str | None:
 
 def summary_text(study: Study, rows: Sequence[Mapping[str, Any]]) -> str:
     """The summary tables of every report metric, as text."""
+    key_width = max([22] + [len(k) + 2 for k in study.grid])  # a long key keeps apart
+    align = {**SUMMARY_ALIGN, "grid key": f"<{key_width}"}
+
     def text_line(names: list[str], cells: list[str]) -> str:
-        return "".join(f"{c:{SUMMARY_ALIGN[n]}}" for n, c in zip(names, cells))
+        return "".join(f"{c:{align[n]}}" for n, c in zip(names, cells))
 
     blocks = []
     for metric in study.metrics:

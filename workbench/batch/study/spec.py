@@ -9,16 +9,29 @@ A study file (TOML; ``workbench sweep STUDY.toml --out DIR``)::
     [base.initial]
     theta1 = 5.0
 
+    [[base.disturbances]]   # a list of events: a grid key names one by its index
+    kind = "gust"
+    axis = "x"
+    start = 1.0
+    duration = 0.5
+    magnitude = 2.0
+
     [grid]                  # dotted scenario keys → values; every combination is run
     "params.m" = [0.25, 0.5, 0.75]
     "initial.theta1" = [5.0, 15.0, 30.0]
     "preset" = ["thesis", "consistent"]
+    "disturbances[0].magnitude" = [1.0, 3.0]   # a field of one element of a list
 
     [study]
     partner = true          # also fly the conventional partner with the same settings
     axes = ["params.m", "initial.theta1"]   # heatmap axes (default: the first two keys
                                             # with more than one value)
     metrics = ["x.settling_time", "summary.thrust_effort"]   # heatmaps of the report
+
+A grid key is a path into the base scenario: names of table entries joined by dots, and an
+index in brackets for an element of a list (``disturbances[0].magnitude``; the base must
+hold that element: an index past the list's end, an index on a table or a name on a list is
+refused, naming the key).
 """
 
 from __future__ import annotations
@@ -26,6 +39,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import re
 import tomllib
 from dataclasses import dataclass, field, fields
 from importlib.resources import files
@@ -48,7 +62,10 @@ MAX_POINTS = 100_000
 """Largest grid (points): beyond it a study is far more than a batch of runs should be."""
 TABLES = tuple(f.name for f in fields(Scenario) if f.default_factory is dict)
 """Scenario keys that are tables (``params``, ``initial``, …): grid keys ``<table>.<name>``."""
-SCALARS = tuple(f.name for f in fields(Scenario) if f.name not in TABLES
+LISTS = tuple(f.name for f in fields(Scenario) if f.default_factory is list)
+"""Scenario keys that are lists of tables (``disturbances``): grid keys
+``<list>[<index>].<field>``."""
+SCALARS = tuple(f.name for f in fields(Scenario) if f.name not in TABLES + LISTS
                 and f.name not in ("name", "description"))
 """Scenario keys a grid key may name directly (``preset``, ``controller``, ``duration``, …)."""
 
@@ -390,33 +407,99 @@ def _grid(data: dict[str, Any]) -> dict[str, list[Any]]:
     return grid
 
 
-def _check_grid_key(key: str) -> None:
-    parts = key.split(".")
+Step = str | int
+"""One step of a grid key's path: a table entry's name or a list index."""
+_INDEX = re.compile(r"\[(\d+)\]")
+
+
+def grid_path(key: str) -> list[Step]:
+    """The path of a grid key into the scenario: ``"disturbances[0].magnitude"`` →
+    ``["disturbances", 0, "magnitude"]``, ``"params.m"`` → ``["params", "m"]``.
+
+    Raises
+    ------
+    ConfigError
+        ``grid."<key>"`` for an empty name or an index that is not a whole number ≥ 0.
+    """
     fld = f'grid."{key}"'
-    top = parts[0]
+    path: list[Step] = []
+    for part in key.split("."):
+        name, bracket, rest = part.partition("[")
+        if not name:
+            raise ConfigError(fld, f"{part!r}: every step of a key names an entry "
+                              "(e.g. \"params.m\", \"disturbances[0].magnitude\")")
+        path.append(name)
+        tail = bracket + rest
+        while tail:
+            match = _INDEX.match(tail)
+            if match is None:
+                raise ConfigError(fld, f"{part!r}: an index is a whole number ≥ 0 in "
+                                  "brackets, e.g. disturbances[0]")
+            path.append(int(match.group(1)))
+            tail = tail[match.end():]
+    return path
+
+
+def path_text(path: Sequence[Step]) -> str:
+    """A path written as a grid key (``disturbances[0].magnitude``)."""
+    out = ""
+    for step in path:
+        out += f"[{step}]" if isinstance(step, int) else (f".{step}" if out else step)
+    return out
+
+
+def _check_grid_key(key: str) -> None:
+    """What a key can name, whatever the base holds: a setting, a table's entry, a field of
+    one element of a list (the base's contents are checked by :func:`_assign`)."""
+    path = grid_path(key)
+    fld = f'grid."{key}"'
+    top = path[0]
     if top in ("name", "description"):
         raise ConfigError(fld, "names are not swept; sweep a setting")
-    if top not in TABLES + SCALARS:
+    if top not in TABLES + SCALARS + LISTS:
         raise ConfigError(fld, f"unknown scenario key {top!r}"
-                          f"{did_you_mean(top, TABLES + SCALARS)}; keys: "
+                          f"{did_you_mean(top, TABLES + SCALARS + LISTS)}; keys: "
                           f"{', '.join(SCALARS)}, or <table>.<name> for a table of "
-                          f"{', '.join(TABLES)}")
-    if top in SCALARS and len(parts) > 1:
-        raise ConfigError(fld, f"{top!r} is a single setting, not a table")
-    if top in TABLES and (len(parts) < 2 or not all(parts[1:])):
+                          f"{', '.join(TABLES)}, or {', '.join(LISTS)}[<index>].<field>")
+    if top in SCALARS and len(path) > 1:
+        raise ConfigError(fld, f"{top!r} is a single setting, not a table or a list")
+    if top in TABLES and (len(path) < 2 or isinstance(path[1], int)):
         raise ConfigError(fld, f"{top!r} is a table: name an entry, e.g. \"{top}.<name>\"")
+    if top in LISTS and (len(path) < 3 or not isinstance(path[1], int)):
+        raise ConfigError(fld, f"{top!r} is a list of tables: name a field of one element "
+                          f"by its index, e.g. \"{top}[0].magnitude\"")
 
 
 def _assign(data: dict[str, Any], key: str, value: Any) -> None:
-    """Set the dotted scenario key in plain scenario data."""
-    parts = key.split(".")
-    node = data
-    for i, part in enumerate(parts[:-1]):
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise ConfigError(f'grid."{key}"', f"{'.'.join(parts[:i + 1])} is not a table")
-        node = child
-    node[parts[-1]] = value
+    """Set the scenario key ``key`` (a path: :func:`grid_path`) in plain scenario data; a
+    missing table entry is created, a list element must exist."""
+    path = grid_path(key)
+    fld = f'grid."{key}"'
+    node: Any = data
+    for i, step in enumerate(path):
+        here = path_text(path[:i])
+        if isinstance(step, int):
+            if not isinstance(node, list):
+                raise ConfigError(fld, f"{here} is not a list: [{step}] indexes a list")
+            if step >= len(node):
+                end = f" … {here}[{len(node) - 1}]" if len(node) > 1 else ""
+                held = (f"{len(node)} element{'s' if len(node) != 1 else ''} "
+                        f"({here}[0]{end})" if node else "none")
+                raise ConfigError(fld, f"index {step} is out of range: the base's {here} "
+                                  f"has {held}")
+        elif not isinstance(node, dict):
+            raise ConfigError(fld, f"{here} is not a table")
+        if i == len(path) - 1:
+            node[step] = value
+            return
+        if isinstance(step, str) and step not in node:
+            if isinstance(path[i + 1], int):
+                where = path_text(path[:i + 1])
+                hint = f" (add [[base.{where}]])" if i == 0 else " to index"
+                raise ConfigError(fld, f"index {path[i + 1]} is out of range: the base has "
+                                  f"no {where}{hint}")
+            node[step] = {}
+        node = node[step]
 
 
 # -- grid values: numbers, strings, true/false, or lists of those ---------------------------
