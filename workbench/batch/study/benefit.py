@@ -25,7 +25,7 @@ work, a steadier body, a smaller excursion under the disturbances, a quicker rec
 closer track, a closer estimate). ``cost_integral`` has none: its weights Q, R differ
 between the vehicles (the appendage's states and torque are weighted too), so the ratio
 would compare different costs. ``measurement_rms`` has none: it is the sensor's noise, the
-same for both."""
+same for both (thesis-notes R19)."""
 BENEFIT_CENSORED = ("settling_time", "disturbance_recovery_s")
 """Times whose None means "never within the run" (never settled, never recovered): a None
 loses against a number (:func:`benefit`'s ``censored``)."""
