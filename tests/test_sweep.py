@@ -226,28 +226,22 @@ BAD_STUDIES = {
 }
 GUST = ('[[base.disturbances]]\nkind = "gust"\naxis = "x"\nstart = 1.0\nduration = 0.5\n'
         'magnitude = 2.0\n')
+
+
+def _grid_key(key: str, values: str = "[1.0]", base: str = GUST) -> tuple[str, str]:
+    """A bad study with one grid key over ``base``, and the field its error names."""
+    return f'[base]\n{base}[grid]\n"{key}" = {values}\n', f'grid."{key}"'
+
+
 BAD_STUDIES.update({  # grid keys into a list: one event of [[base.disturbances]]
-    "an index past the list's end": ("[base]\n" + GUST + '[grid]\n'
-                                     '"disturbances[1].magnitude" = [1.0]\n',
-                                     'grid."disturbances[1].magnitude"'),
-    "an index into a base without events": ('[base]\n[grid]\n'
-                                            '"disturbances[0].magnitude" = [1.0]\n',
-                                            'grid."disturbances[0].magnitude"'),
-    "a list without an index": ("[base]\n" + GUST + '[grid]\n'
-                                '"disturbances.magnitude" = [1.0]\n',
-                                'grid."disturbances.magnitude"'),
-    "an index that is no number": ("[base]\n" + GUST + '[grid]\n'
-                                   '"disturbances[a].magnitude" = [1.0]\n',
-                                   'grid."disturbances[a].magnitude"'),
-    "an index on a table": ('[base]\n[grid]\n"params[0]" = [1.0]\n', 'grid."params[0]"'),
-    "an index on a number": ('[base]\ninitial = { theta1 = 5.0 }\n[grid]\n'
-                             '"initial.theta1[0]" = [1.0]\n', 'grid."initial.theta1[0]"'),
-    "an unknown field of the event": ("[base]\n" + GUST + '[grid]\n'
-                                      '"disturbances[0].magnitdue" = [1.0]\n',
-                                      'grid."disturbances[0].magnitdue"'),
-    "a refused event value": ("[base]\n" + GUST + '[grid]\n'
-                              '"disturbances[0].axis" = ["x", "roll"]\n',
-                              'grid."disturbances[0].axis"'),
+    "an index past the list's end": _grid_key("disturbances[1].magnitude"),
+    "an index into a base without events": _grid_key("disturbances[0].magnitude", base=""),
+    "a list without an index": _grid_key("disturbances.magnitude"),
+    "an index that is no number": _grid_key("disturbances[a].magnitude"),
+    "an index on a table": _grid_key("params[0]", base=""),
+    "an index on a number": _grid_key("initial.theta1[0]", base="initial = { theta1 = 5.0 }\n"),
+    "an unknown field of the event": _grid_key("disturbances[0].magnitdue"),
+    "a refused event value": _grid_key("disturbances[0].axis", '["x", "roll"]'),
 })
 
 
