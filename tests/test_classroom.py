@@ -17,6 +17,7 @@ import io
 import time
 from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 import viser
@@ -175,6 +176,34 @@ def test_a_follower_mirrors_the_presenter_computed_once(server, room, presenter,
     finally:
         for s in students:
             s.close()
+
+
+def test_followers_see_the_presenters_world_patched_in_place(server, room, presenter):
+    """The world's traces (issue 19) are in the one shared figure: a follower is handed the
+    presenter's figure with its gust, and a new gust peak (the same layout) replaces the
+    traces' data in place — the disturbance's too — for the presenter and the followers."""
+    s = _student(server, room)
+
+    def push(figure) -> np.ndarray:
+        (trace,) = [t for t in figure.data
+                    if (t.get("meta") or {}).get("world") == "disturbance"]
+        return np.asarray(trace["y"])
+    try:
+        _changed(presenter, room, presenter.panels.world.gust, True)
+        plot = presenter.panels.results.plot
+        shown = plot.handle.figure
+        assert s.result is presenter.result and s.panels.results.plot.handle.figure is shown
+        peak = presenter.result.disturbance_inputs.max()
+        assert push(shown).max() == pytest.approx(peak, rel=0.02) and peak > 1.0
+        layout = plot.figure.spec["layout"]
+        _changed(presenter, room, presenter.panels.world.magnitude, -3.0)
+        assert plot.figure.spec["layout"] is layout  # patched, not laid out anew
+        shown = plot.handle.figure
+        assert s.panels.results.plot.handle.figure is shown
+        assert push(shown).min() == pytest.approx(-3.0, rel=0.02)
+        assert push(shown).max() == 0.0
+    finally:
+        s.close()
 
 
 def test_a_followers_controls_are_read_only_and_its_commands_refused(server, room, presenter):

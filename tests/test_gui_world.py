@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -290,6 +291,72 @@ def test_the_cli_html_draws_the_same_world(tmp_path):
     assert "disturbance x (N)" in html
     for kind in ("disturbance", "reference", "estimate", "measurement"):
         assert re.search(rf'"world":\s*"{kind}"', html), kind
+
+
+class _Rounded:
+    """A planar run as response_figure reads it, made certain (a real run's rounding noise
+    depends on the CPU): x moves; z and its estimate are ±1e-17 m of floating-point noise
+    around 0; the wind pushes along x with ``push`` N (a 1 − cos gust's shape)."""
+
+    def __init__(self, push: float, reading_sigma: float = 0.0) -> None:
+        import models
+
+        self.model = models.get("birotor_appendage")
+        t = np.linspace(0.0, 4.0, 201)
+        n = len(self.model.state_names)
+        self._x = np.zeros((len(t), n))
+        self._x[:, self.model.state_index("x")] = 1 - np.exp(-t)
+        self._x[:, self.model.state_index("z")] = 6e-17 * np.sin(7 * t)
+        estimate = self._x.copy()
+        estimate[:, self.model.state_index("z")] = -4e-17 * np.cos(5 * t)
+        reading = self._x + reading_sigma * np.random.default_rng(1).standard_normal(
+            self._x.shape)
+        self.sim = SimpleNamespace(t=t, estimate=estimate, measurement=reading)
+        self.scenario = SimpleNamespace(name="rounded")
+        self.x_ref, self.reference_trajectory = np.zeros(n), None
+        self.disturbance_inputs = np.zeros((len(t), len(self.model.disturbance_axes)))
+        gust = (t > 1.0) & (t < 1.5)
+        self.disturbance_inputs[gust, 0] = push * (1 - np.cos(2 * np.pi * (t[gust] - 1) / 0.5))
+        self._u = np.zeros((len(t), len(self.model.input_names)))
+
+    def state(self, name: str) -> np.ndarray:
+        return self._x[:, self.model.state_index(name)]
+
+    def input(self, name: str) -> np.ndarray:
+        return self._u[:, self.model.input_index(name)]
+
+
+def _subplot(fig, title: str) -> list:
+    """The traces of the subplot titled ``title``."""
+    k = [a.text for a in fig.layout.annotations].index(title)
+    return [t for t in fig.data if t.yaxis == ("y" if k == 0 else f"y{k + 1}")]
+
+
+def test_the_flat_rule_holds_for_a_state_with_its_world_and_for_the_disturbance():
+    """classroom's rule (a subplot whose traces together span less than its unit's floor is
+    drawn at its value) over the world's traces too: z's ±1e-17 m and its estimate's are
+    drawn at 0 together; a reading of σ 1 cm beside it is real and keeps the subplot as it
+    is; a nanonewton-scale push is drawn flat at 0 in its subplot, a 2 N gust as applied."""
+    fig = response_figure([_Rounded(push=1e-12)], states=["x", "z"], inputs=[])
+    z = _subplot(fig, "z (m)")
+    assert {t.meta["world"] for t in z if t.meta} == {"estimate", "measurement"}
+    assert all(np.all(np.asarray(t.y) == 0.0) for t in z)  # state, estimate, reading
+    (push,) = _subplot(fig, disturbance_title("x"))
+    assert np.all(np.asarray(push.y) == 0.0)
+    x = _subplot(fig, "x (m)")
+    assert all(np.ptp(np.asarray(t.y)) > 0.9 for t in x)  # motion is never flattened
+
+    loud = _Rounded(push=1.0, reading_sigma=0.01)
+    fig = response_figure([loud], states=["x", "z"], inputs=[])
+    z = {(t.meta or {}).get("world", "state"): np.asarray(t.y) for t in _subplot(fig, "z (m)")}
+    np.testing.assert_array_equal(z["state"], loud.state("z"))  # drawn as they are
+    np.testing.assert_array_equal(z["estimate"], loud.sim.estimate[:, 1])
+    (push,) = _subplot(fig, disturbance_title("x"))
+    np.testing.assert_array_equal(push.y, loud.disturbance_inputs[:, 0])  # as applied
+    # disturbances=False leaves the disturbance's subplot out, the world beside the states in
+    quiet = response_figure([loud], states=["x", "z"], inputs=[], disturbances=False)
+    assert not [a for a in quiet.layout.annotations if a.text.startswith("disturbance")]
+    assert {t.meta["world"] for t in _world(quiet)} == {"estimate", "measurement"}
 
 
 # -- compare mode -------------------------------------------------------------------------------
