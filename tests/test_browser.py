@@ -242,16 +242,18 @@ def test_a_student_follows_the_presenter_in_a_second_browser():
     url = f"http://127.0.0.1:{server.get_port()}/"
     OUT.mkdir(exist_ok=True)
     shot = OUT / f"browser-follow-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.png"
-    errors: list[str] = []
+    errors: dict[str, list[str]] = {"teacher": [], "student": []}
+    logs: dict[str, list] = {"teacher": [], "student": []}
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
             try:
                 teacher = browser.new_context(viewport={"width": 1100, "height": 720}).new_page()
                 student = browser.new_context(viewport={"width": 1100, "height": 720}).new_page()
-                for page in (teacher, student):
+                for who, page in (("teacher", teacher), ("student", student)):
                     page.set_default_timeout(TIMEOUT_MS)
-                    page.on("pageerror", lambda exc: errors.append(str(exc)))
+                    page.on("pageerror", lambda exc, who=who: errors[who].append(str(exc)))
+                    page.add_init_script(PLOTLY_LOG)
                 teacher.goto(f"{url}?presenter={token}")
                 wait_until(lambda: app.classroom.presenter is not None, 60, "the presenter")
                 presenter = app.classroom.presenter
@@ -316,10 +318,12 @@ def test_a_student_follows_the_presenter_in_a_second_browser():
                 assert presenter.settings.to_dict() == theirs
                 assert presenter.result is their_result
                 assert number_box(teacher, "Q·z").input_value() == "0"
+                logs = {"teacher": plotly_log(teacher), "student": plotly_log(student)}
             finally:
                 browser.close()
     finally:
         app.stop()
         server.stop()
-    assert not script_errors(errors, []), errors
+    for who in errors:  # each page's errors against its own plotly log
+        assert not script_errors(errors[who], logs[who]), (who, errors[who], logs[who])
     assert shot.exists() and shot.stat().st_size > 10_000
