@@ -41,13 +41,12 @@ import math
 from typing import Mapping, Protocol
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.linalg.lapack import dposv
 
 from models import ConfigError, Model, zoh
 from models.errors import did_you_mean
 
-from .prediction import rk4_step
+from .prediction import expm_phi1, rk4_step
 from .sensor import Sensor, stds_by_name
 
 KINDS = ("none", "kalman", "ekf")
@@ -215,9 +214,10 @@ class ExtendedKalman(_Filter):
 
     Predict: x̂(k+1|k) = Φ(x̂(k|k), u(k)), one RK4 step of the design model over Ts;
     P(k+1|k) = F P Fᵀ + Γ Q Γᵀ with F, Γ the ZOH of ∂f/∂x and of the rate selection at
-    (x̂(k|k), u(k)), both from one exponential of the block [[A Ts, G Ts], [0, 0]]
-    (``scipy.linalg.expm``: no structural zeros to keep here, unlike the QP's models), the
-    RK4 on plain lists reusing f(x̂, u) from the Jacobian call (thesis-notes R18).
+    (x̂(k|k), u(k)) — the blocks of exp([[A Ts, G Ts], [0, 0]]), F = e^(A Ts) and
+    Γ = Ts φ1(A Ts) G from one n × n computation (:func:`controllers.prediction.expm_phi1`,
+    matrix products only) on A Ts balanced by a power of two (:func:`balancing`, exact) —,
+    the RK4 on plain lists reusing f(x̂, u) from the Jacobian call (thesis-notes R18).
     Update (linear sensor): K = P Cᵀ (C P Cᵀ + R)⁻¹, x̂ += K (y − C x̂),
     P = (I − K C) P (I − K C)ᵀ + K R Kᵀ (Joseph form: stays symmetric positive definite),
     K from one Cholesky solve of the innovation covariance.
@@ -244,11 +244,12 @@ class ExtendedKalman(_Filter):
         self._P0 = np.diag(p0)
         self._eye = np.eye(self.n)
         self._R_diag = np.diag(self.R)
-        self._process_var = self.acceleration_std ** 2
         self._full = sensor.full
-        # [[A·Ts, G·Ts], [0, 0]]: A is written in at every predict, G·Ts stays.
-        self._block = np.zeros((self.n + self.half, self.n + self.half))
-        self._block[self.half:self.n, self.n:] = np.eye(self.half) * self.sample_time
+        # D⁻¹ A Ts D = A ⊙ (Ts R) and back: F = Rᵀ ⊙ e^(…), Γ √Q = (Ts Rᵀ ⊙ φ1(…)) G √Q.
+        R = balancing(self.design.linearize(self.x_e, self._u_e_design)[0], self.sample_time)
+        self._A_scale = R * self.sample_time
+        self._F_unscale = R.T.copy()
+        self._G_unscale = R.T[:, self.half:] * self.sample_time * self.acceleration_std
         self.reset()
 
     def reset(self) -> None:
@@ -293,14 +294,40 @@ class ExtendedKalman(_Filter):
         u_d = (np.asarray(u, float) + self._trim_offset).tolist()
         x = self.estimate.tolist()
         f0, A, _ = self.design.f_and_jacobians(x, u_d)
-        n, h = self.n, self.sample_time
-        block = self._block
-        np.multiply(A, h, out=block[:n, :n])
-        phi = expm(block)  # ZOH of A and of the held acceleration (see the class doc)
-        F, Gd = phi[:n, :n], phi[:n, n:]
-        self.estimate = np.array(rk4_step(self.design.f_list, x, u_d, h, f0.tolist()))
+        # ZOH of A and of the held acceleration (see the class doc), balanced back.
+        E, phi = expm_phi1(np.multiply(A, self._A_scale), self._eye)
+        F = np.multiply(E, self._F_unscale, out=E)
+        G = phi[:, self.half:] * self._G_unscale  # Γ √Q: the rates' columns of φ1
+        self.estimate = np.array(rk4_step(self.design.f_list, x, u_d, self.sample_time,
+                                          f0.tolist()))
         # Symmetric up to rounding; the update symmetrizes what it returns.
-        self.covariance = F @ self.covariance @ F.T + (Gd * self._process_var) @ Gd.T
+        self.covariance = F @ self.covariance @ F.T + G @ G.T
+
+
+def balancing(A: np.ndarray, Ts: float) -> np.ndarray:
+    """Elementwise scaling R (n, n) with A Ts ⊙ R = D⁻¹ (A Ts) D, D = diag(1 on the positions,
+    β on the rates): e^(A Ts) = D e^(D⁻¹ A Ts D) D⁻¹ = Rᵀ ⊙ e^(A Ts ⊙ R), and so for φ1.
+
+    The positions' rows of A Ts hold only Ts (q̇ = v) while the rates' rows hold the
+    stiffness K Ts (rad/s² per rad over a sample: up to 6 on the appendage vehicles), so
+    ‖A Ts‖₁ is near 8 where the spectral radius is 0.6, and scaling and squaring squares by
+    the norm. β ≈ √(‖K Ts‖₁ / Ts) evens both blocks out (‖·‖₁ below 1); a power of two, so that
+    the scaling and the scaling back are exact in floating point and the result is as
+    accurate as the exponential of the smaller-norm matrix. Chosen once from ``A`` (the hover
+    Jacobian): the exponential is exact whatever β is, only its cost depends on it.
+
+    Parameters
+    ----------
+    A : (n, n) array
+        ∂f/∂x, positions first, rates second.
+    Ts : float
+        Sample time, s.
+    """
+    half = A.shape[0] // 2
+    stiffness = float(np.abs(A[half:, :half]).sum(axis=0).max()) * Ts
+    beta = 2.0 ** round(0.5 * math.log2(stiffness / Ts)) if stiffness > 0 else 1.0
+    d = np.concatenate([np.ones(half), np.full(A.shape[0] - half, beta)])
+    return d[None, :] / d[:, None]
 
 
 def make_estimator(kind: str, model: Model, sensor: Sensor, Ts: float, *,

@@ -192,7 +192,8 @@ class _Sensing:
         self.estimator, self.sensor = estimator, estimator.sensor
         self.raw = isinstance(estimator, RawMeasurement)
         samples = n_out // self.per + 2  # samples a run of n_out + 1 output rows can take
-        self.y = np.full((samples, model.n_states), np.nan)
+        self.n = model.n_states
+        self.y = np.full((samples, len(self.sensor.measured)), np.nan)  # the readings (p,)
         self.xhat = np.full((samples, model.n_states), np.nan)
         self.idx = list(self.sensor.measured)
         self.k = 0
@@ -202,9 +203,9 @@ class _Sensing:
         """What the controller sees at this sample, for the true state x (n,)."""
         y = self.sensor.measure(x)
         xhat = self.estimator.update(y)
-        if not np.all(np.isfinite(xhat)):
+        if not np.isfinite(xhat).all():
             raise Divergence(t, "the state estimate is not finite (the estimator diverged)")
-        self.y[self.k, self.idx] = y
+        self.y[self.k] = y
         self.xhat[self.k] = xhat
         self.k += 1
         return xhat
@@ -217,7 +218,9 @@ class _Sensing:
         """(measurement (m, n), estimate (m, n) or None) at the m output times: the values
         the input at each time was computed from."""
         rows = np.minimum(np.arange(m) // self.per, max(self.k - 1, 0))
-        return self.y[rows], None if self.raw else self.xhat[rows]
+        y = np.full((m, self.n), np.nan)
+        y[:, self.idx] = self.y[rows]
+        return y, None if self.raw else self.xhat[rows]
 
 
 def _outputs_per_sample(Ts: float, output_dt: float) -> int:

@@ -116,17 +116,11 @@ class _Event:
                                     spec.seed)
             self._list = array("d", samples.tobytes())  # fast scalar reads as Python floats
             self.series = np.frombuffer(self._list, dtype=float)  # the same memory, for numpy
-            self.value = self._turbulence
+            self.value = _interpolator(self.start, self._list)
 
     def _gust(self, t: float) -> float:
         phase = 2.0 * math.pi * (t - self.start) / self.spec.duration
         return self.magnitude * 0.5 * (1.0 - math.cos(phase))
-
-    def _turbulence(self, t: float) -> float:
-        s = (t - self.start) / TURBULENCE_STEP
-        k = min(max(int(math.floor(s)), 0), len(self._list) - 2)
-        a = self._list[k]
-        return a + (s - k) * (self._list[k + 1] - a)
 
     def values(self, times: np.ndarray) -> np.ndarray:
         """The smooth value at each time (m,), ignoring the edges (the caller masks them)."""
@@ -140,6 +134,24 @@ class _Event:
         k = np.clip(np.floor(s).astype(int), 0, len(self.series) - 2)
         a = self.series[k]
         return a + (s - k) * (self.series[k + 1] - a)
+
+
+def _interpolator(start: float, samples: array) -> Callable[[float], float]:
+    """t ↦ the series ``samples`` (on the grid k·TURBULENCE_STEP from ``start``) linearly
+    interpolated at t (s), clamped to its first and last interval. A closure over locals: it
+    runs at every RK4 stage, where attribute look-ups would cost as much as the arithmetic.
+    ``int`` truncates towards zero, which differs from ``floor`` only for −1 < s < 0, where
+    both clamp to 0."""
+    last, step = len(samples) - 2, TURBULENCE_STEP
+
+    def value(t: float) -> float:
+        s = (t - start) / step
+        k = int(s)
+        k = 0 if k < 0 else last if k > last else k
+        a = samples[k]
+        return a + (s - k) * (samples[k + 1] - a)
+
+    return value
 
 
 def _gauss_markov(rms: float, correlation_time: float, duration: float, seed: int) -> np.ndarray:
@@ -200,6 +212,7 @@ class DisturbanceSchedule:
                 edges.add(e.end)
         self.breakpoints: tuple[float, ...] = tuple(sorted(edges))
         """Event edges (s), sorted: where w(t) may jump or kink, or an impulse acts."""
+        self._gaps: dict[int, Callable[[float], list] | None] = {}
 
     @classmethod
     def none(cls, axes: Sequence[str]) -> DisturbanceSchedule:
@@ -259,6 +272,10 @@ class DisturbanceSchedule:
         bps = self.breakpoints
         lo = bisect.bisect_left(bps, t0 - EDGE)
         hi = bisect.bisect_left(bps, t1 - EDGE)
+        if lo == hi and duration > 2.0 * EDGE:
+            # No edge and no impulse in the interval (impulses are breakpoints): one piece
+            # inside the lo-th gap between breakpoints, where the same events act throughout.
+            return [(0.0, duration, self._gap(lo, t0 + 0.5 * duration), None)]
         cuts = [b - t0 for b in bps[lo:hi] if b > t0 + EDGE]
         edges = [0.0, *cuts, duration]
         kicks: dict[int, list[float]] = {}
@@ -273,6 +290,17 @@ class DisturbanceSchedule:
             out.append((a, b, self._piece(active) if active else None, kicks.get(i)))
         return out
 
+    def _gap(self, index: int, mid: float) -> Callable[[float], list] | None:
+        """The wrench of the events acting between breakpoints ``index`` − 1 and ``index``
+        (``mid`` is a time inside that gap), made once per gap: every hold of a run inside
+        it asks for the same one."""
+        try:
+            return self._gaps[index]
+        except KeyError:
+            active = [e for e in self._continuous if e.start <= mid < e.end]
+            piece = self._gaps[index] = self._piece(active) if active else None
+            return piece
+
     def quiet(self, t0: float, t1: float) -> bool:
         """True if nothing acts on [t0, t1): no event overlaps it and no impulse falls in it."""
         if any(t0 - EDGE <= t < t1 - EDGE for t, _ in self.impulses):
@@ -282,6 +310,15 @@ class DisturbanceSchedule:
     def _piece(self, active: list[_Event]) -> Callable[[float], list]:
         n = len(self.axes)
         terms = [(e.index, e.value) for e in active]
+        if len(terms) == 1:  # one event (the common case): no loop at every RK4 stage
+            ((index, value),) = terms
+
+            def single(t: float) -> list:
+                w = [0.0] * n
+                w[index] += value(t)
+                return w
+
+            return single
 
         def wrench(t: float) -> list:
             w = [0.0] * n

@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 import models
 from controllers import LQR, lqr_gain, simulate
 from models import ConfigError, DisturbanceSchedule, Plant
-from models.disturbances import MIN_CORRELATION_TIME, TURBULENCE_STEP
+from models.disturbances import EDGE, MIN_CORRELATION_TIME, TURBULENCE_STEP
 
 TS = models.TS
 G = models.G
@@ -707,6 +707,42 @@ def test_the_wrenches_of_several_events_add():
     assert s.wrench(1.5) == [1.5, 0.0, 0.0]
     assert s.impulses == ((1.5, (0.0, 0.0, pytest.approx(0.3))),)
     assert s.breakpoints == (0.0, 1.0, 1.5, 2.0)
+
+
+
+def test_an_interval_is_cut_at_the_edges_inside_it_wherever_it_falls():
+    """segments() against its docstring, on intervals that fall inside a gap between edges
+    (asked for again and again by a run), straddle edges or end within EDGE of one: the cuts
+    are the edges strictly inside, each piece's wrench is that of the events acting inside
+    it, each impulse is applied once, on the piece it starts."""
+    m = models.get("birotor")
+    s = schedule(m, {**TURB, "start": 0.2, "duration": 0.6},
+                 {"kind": "step", "axis": "z", "start": 0.35, "duration": 0.2, "magnitude": 0.4},
+                 {"kind": "gust", "axis": "pitch", "start": 0.5, "duration": 0.1,
+                  "magnitude": 0.01},
+                 {"kind": "impulse", "axis": "x", "start": 0.3, "magnitude": 0.2},
+                 {"kind": "impulse", "axis": "z", "start": 0.42, "magnitude": -0.1})
+    rng = np.random.default_rng(5)
+    edges = np.array(s.breakpoints)
+    starts = np.concatenate([rng.uniform(0.0, 1.0, 300),
+                             rng.choice(edges, 100) + rng.uniform(-2e-9, 2e-9, 100)])
+    for t0 in starts:
+        for duration in (0.01, 0.005, float(rng.uniform(0.001, 0.2))):
+            for _ in range(2):  # the second time from the cache of its gap
+                pieces = s.segments(t0, duration)
+            t1 = t0 + duration
+            cuts = [b - t0 for b in s.breakpoints if t0 + EDGE < b < t1 - EDGE]
+            assert [a for a, *_ in pieces] == [0.0, *cuts]
+            assert [b for _, b, *_ in pieces] == [*cuts, duration]
+            kicked = [(t0 + a, k) for a, _, _, k in pieces if k is not None]
+            due = [(t, list(j)) for t, j in s.impulses if t0 - EDGE <= t < t1 - EDGE]
+            assert [k for _, k in kicked] == [j for _, j in due]
+            assert all(abs(t - u) <= EDGE for (t, _), (u, _) in zip(kicked, due))
+            for a, b, wrench, _ in pieces:
+                inside = t0 + a + (b - a) * np.array([0.25, 0.5, 0.75])
+                expect = [s.wrench(t) for t in inside]
+                got = [[0.0] * 3 if wrench is None else wrench(t) for t in inside]
+                assert got == expect, (t0, duration, a, b)
 
 
 # -- bad input -------------------------------------------------------------------------

@@ -6,9 +6,12 @@ Scenario per appendage vehicle: the A-MPC of the ``mpc`` group (thesis tuning, b
 x force (:data:`TURBULENCE`), measurement noise on every position and angle
 (:data:`NOISE`, units of ``[initial]``) and the EKF reading every state. Both are flown by the
 engine (``setup`` + ``simulate``, as ``workbench run`` flies them; the plant included), timed
-from outside, alternating; the overhead is the ratio of the fastest of the repeats of each
-(another process on a busy machine only ever adds time: the fastest run is the closest to a
-run's own cost, as ``timeit`` advises), the EKF's time the median over every sample.
+from outside, in :data:`REPEATS` pairs (plain, then realistic) one right after the other; the
+overhead is the median over the pairs of each pair's ratio, the EKF's time the median over
+every sample. The two runs of a pair share the machine's load of their second, and the
+median leaves out the pairs a load spike hit in either run; the ratio of the fastest run of
+each kind instead pairs runs from different moments, and swung widely on a busy machine
+(thesis-notes R18).
 
 Figures (``.<model>``):
 
@@ -45,6 +48,7 @@ TURBULENCE = {"kind": "turbulence", "axis": "x", "start": 0.0, "duration": 10.0,
 NOISE = {"position": 0.01, "angle_deg": 0.5}
 """Measurement noise std: 1 cm on positions, 0.5° on angles (rates exact)."""
 DURATION = 10.0
+REPEATS = 7
 
 
 def scenarios(model_name: str) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -101,24 +105,22 @@ def _fly(data: dict[str, Any], timed: bool = False):
 
 
 def run(*, quick: bool = False, log: Log = None) -> Figures:
-    """The realism figures of every appendage vehicle (module doc); ``quick``: 1 repeat."""
-    repeats = 1 if quick else 5
+    """The realism figures of every appendage vehicle (module doc); ``quick``: 1 pair."""
+    repeats = 1 if quick else REPEATS
     out: Figures = {}
     for name in BENCH_MODELS:
         plain, world = scenarios(name)
         walls: dict[str, list[float]] = {"plain": [], "world": []}
         ekf: list[float] = []
         result = None
-        for _ in range(repeats):  # interleaved: a load spike hits both alike
+        for _ in range(repeats):  # in pairs: the two runs of a pair share the machine's load
             w, _, _ = _fly(plain)
             walls["plain"].append(w)
             w, result, times = _fly(world, timed=True)
             walls["world"].append(w)
             ekf.extend(times)
         ok = result is not None and result.status == "ok"
-        # The least disturbed run of each: on a busy machine the other processes only ever
-        # add time, so the fastest of the repeats is the closest to each run's own cost.
-        ratio = min(walls["world"]) / min(walls["plain"])
+        ratio = statistics.median(b / a for a, b in zip(walls["plain"], walls["world"]))
         s = result.summary
         figures = {
             f"realism_overhead.ampc.{name}": ratio if ok else math.nan,
@@ -131,11 +133,12 @@ def run(*, quick: bool = False, log: Log = None) -> Figures:
         }
         out.update(figures)
         if log:
-            log(f"A-MPC 10 s on {name}: plain {min(walls['plain']):.2f} s, with "
-                f"turbulence + noise + EKF {min(walls['world']):.2f} s "
-                f"({ratio:.2f}×; goal ≤ 1.5); EKF {figures[f'ekf_step_us.{name}']:.0f} µs a "
-                f"sample beside an A-MPC step of {figures[f'realism_ampc_step_ms.{name}']:.2f}"
-                f" ms; bounds exceeded by {s['bound_excess_deg']:.2g}° / "
+            log(f"A-MPC 10 s on {name}: plain {statistics.median(walls['plain']):.2f} s, with "
+                f"turbulence + noise + EKF {statistics.median(walls['world']):.2f} s (medians of "
+                f"{repeats}); {ratio:.2f}× (median of the pairs' ratios; goal ≤ 1.5); EKF "
+                f"{figures[f'ekf_step_us.{name}']:.0f} µs a sample beside an A-MPC step of "
+                f"{figures[f'realism_ampc_step_ms.{name}']:.2f} ms; bounds exceeded by "
+                f"{s['bound_excess_deg']:.2g}° / "
                 f"{s['bound_excess_m']:.2g} m; position error: estimate "
                 f"{s['estimate_rms'] * 1e3:.1f} mm, readings {s['measurement_rms'] * 1e3:.1f} mm"
                 + ("" if ok else f"  NOT MEASURED: run {result.status}: {result.reason}"))
