@@ -12,7 +12,7 @@ from scipy.linalg import expm, solve_discrete_are
 import models
 from controllers import (LQR, ExtendedKalman, KalmanFilter, Sensor, lqr_gain, make_estimator,
                          simulate)
-from controllers.estimator import ACCELERATION_STD, MEASUREMENT_FLOOR
+from controllers.estimator import ACCELERATION_STD, MEASUREMENT_FLOOR, balancing
 from controllers.prediction import rk4_rollout
 from models import ConfigError, TS
 from models.plant import Plant
@@ -112,6 +112,24 @@ def test_ekf_relinearizes_at_the_estimate_and_predicts_with_rk4():
     # the hover model would propagate another covariance: the EKF did re-linearize
     kf = KalmanFilter(m, Sensor(m, _noise(m), seed=0), TS)
     assert not np.allclose(kf.Ad @ P0 @ kf.Ad.T, F @ P0 @ F.T, rtol=1e-3)
+
+
+
+@pytest.mark.parametrize("name", models.NAMES)
+def test_the_ekf_balancing_is_exact_and_shrinks_the_norm(name):
+    """R ⊙ (A Ts) = D⁻¹ (A Ts) D with D diagonal in powers of two (exact in floating point):
+    the balanced block's exponential, scaled back, is the block's own."""
+    m = models.get(name)
+    A = m.design.linearize()[0]
+    R = balancing(A, TS)
+    d = R[0]  # row 0 is a position's: d_j / 1
+    assert np.all(np.log2(d) == np.round(np.log2(d)))
+    assert np.array_equal(R, d[None, :] / d[:, None])
+    X = A * TS
+    assert np.array_equal(X * R, np.diag(1 / d) @ X @ np.diag(d))
+    if name.endswith("appendage"):  # the stiff appendage: balancing pays
+        assert np.abs(X * R).sum(axis=0).max() < 0.3 * np.abs(X).sum(axis=0).max()
+    assert np.allclose(expm(X * R) * R.T, expm(X), rtol=1e-13, atol=1e-15)
 
 
 # -- what filtering buys -------------------------------------------------------------------
