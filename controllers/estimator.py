@@ -41,13 +41,12 @@ import math
 from typing import Mapping, Protocol
 
 import numpy as np
-from scipy.linalg import expm
 from scipy.linalg.lapack import dposv
 
 from models import ConfigError, Model, zoh
 from models.errors import did_you_mean
 
-from .prediction import rk4_step
+from .prediction import expm_phi1, rk4_step
 from .sensor import Sensor, stds_by_name
 
 KINDS = ("none", "kalman", "ekf")
@@ -215,10 +214,10 @@ class ExtendedKalman(_Filter):
 
     Predict: x̂(k+1|k) = Φ(x̂(k|k), u(k)), one RK4 step of the design model over Ts;
     P(k+1|k) = F P Fᵀ + Γ Q Γᵀ with F, Γ the ZOH of ∂f/∂x and of the rate selection at
-    (x̂(k|k), u(k)), both from one exponential of the block [[A Ts, G Ts], [0, 0]]
-    (``scipy.linalg.expm``: no structural zeros to keep here, unlike the QP's models) balanced
-    by powers of two (:func:`balancing`: exact, and fewer squarings), the RK4 on plain lists
-    reusing f(x̂, u) from the Jacobian call (thesis-notes R18).
+    (x̂(k|k), u(k)) — the blocks of exp([[A Ts, G Ts], [0, 0]]), F = e^(A Ts) and
+    Γ = Ts φ1(A Ts) G from one n × n computation (:func:`controllers.prediction.expm_phi1`,
+    matrix products only) on A Ts balanced by a power of two (:func:`balancing`, exact) —,
+    the RK4 on plain lists reusing f(x̂, u) from the Jacobian call (thesis-notes R18).
     Update (linear sensor): K = P Cᵀ (C P Cᵀ + R)⁻¹, x̂ += K (y − C x̂),
     P = (I − K C) P (I − K C)ᵀ + K R Kᵀ (Joseph form: stays symmetric positive definite),
     K from one Cholesky solve of the innovation covariance.
@@ -246,17 +245,11 @@ class ExtendedKalman(_Filter):
         self._eye = np.eye(self.n)
         self._R_diag = np.diag(self.R)
         self._full = sensor.full
-        # [[A·Ts, G·Ts], [0, 0]] balanced by D = diag(d, β): A·Ts ⊙ R is written in at every
-        # predict, G·Ts stays (G selects the rates, whose d is β). Back: F = Rᵀ ⊙ E₁₁,
-        # Γ = (d/β) ⊙ E₁₂ by rows, times √Q.
-        n, h = self.n, self.half
+        # D⁻¹ A Ts D = A ⊙ (Ts R) and back: F = Rᵀ ⊙ e^(…), Γ √Q = (Ts Rᵀ ⊙ φ1(…)) G √Q.
         R = balancing(self.design.linearize(self.x_e, self._u_e_design)[0], self.sample_time)
-        d = R[0]  # row 0 is a position's: d_j / 1
         self._A_scale = R * self.sample_time
         self._F_unscale = R.T.copy()
-        self._G_unscale = (d / d[-1])[:, None] * self.acceleration_std
-        self._block = np.zeros((n + h, n + h))
-        self._block[h:n, n:] = np.eye(h) * self.sample_time
+        self._G_unscale = R.T[:, self.half:] * self.sample_time * self.acceleration_std
         self.reset()
 
     def reset(self) -> None:
@@ -302,11 +295,9 @@ class ExtendedKalman(_Filter):
         x = self.estimate.tolist()
         f0, A, _ = self.design.f_and_jacobians(x, u_d)
         # ZOH of A and of the held acceleration (see the class doc), balanced back.
-        n, block = self.n, self._block
-        np.multiply(A, self._A_scale, out=block[:n, :n])
-        phi = expm(block)
-        F = np.multiply(phi[:n, :n], self._F_unscale)
-        G = phi[:n, n:] * self._G_unscale  # Γ √Q
+        E, phi = expm_phi1(np.multiply(A, self._A_scale), self._eye)
+        F = np.multiply(E, self._F_unscale, out=E)
+        G = phi[:, self.half:] * self._G_unscale  # Γ √Q: the rates' columns of φ1
         self.estimate = np.array(rk4_step(self.design.f_list, x, u_d, self.sample_time,
                                           f0.tolist()))
         # Symmetric up to rounding; the update symmetrizes what it returns.

@@ -2,7 +2,8 @@
 nonlinear model with its exact derivatives.
 
 * :func:`zoh_affine` — ZOH of an affine model ẋ = A x + B u + d (the linear MPC and the
-  thesis' A-MPC, thesis-notes §8 / §13): exact for the linear model;
+  thesis' A-MPC, thesis-notes §8 / §13): exact for the linear model; :func:`expm_phi1` — the
+  same two blocks from a d × d computation (the EKF's covariance);
 * :func:`rk4_linearize` — the nonlinear model advanced over one sample by one classical
   RK4 step, x(i+1) = Φ(x(i), u(i)), and the exact Jacobians of Φ (the LTV A-MPC and the
   NMPC: their prediction is the discretized nonlinear model itself, so a converged NMPC plan
@@ -54,6 +55,44 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
     for _ in range(s):
         E = E @ E
     return E
+
+
+_PHI1 = np.array([[1.0 / math.factorial(4 * b + j + 1) for j in range(4)] for b in range(4)])
+"""Taylor coefficients of φ1 in Paterson–Stockmeyer blocks: block b holds Z^(4b … 4b+3)."""
+
+
+def expm_phi1(X: np.ndarray, eye: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(e^X, φ1(X)) of one square matrix X (d, d), φ1(X) = Σ_k X^k/(k+1)! = ∫₀¹ e^(X s) ds.
+
+    The exponential of the block [[X, Y], [0, 0]] is [[e^X, φ1(X) Y], [0, I]]: the ZOH of
+    ẋ = A x + G w over Ts is F = e^(A Ts), Γ = Ts φ1(A Ts) G, from d × d products instead of
+    the (d + columns of G)-square block (the EKF's covariance, every sample).
+
+    Scaling and squaring: Z = X/2^s with ‖Z‖₁ ≤ 1, φ1(Z) by its Taylor series to Z^15 (the
+    rest is below 1/17! < 3e-15 relative), evaluated by Paterson–Stockmeyer, e^Z = I + Z φ1(Z),
+    then s times φ1(2Z) = φ1(Z) (I + e^Z)/2 and e^(2Z) = (e^Z)² (φ1(Z) and e^Z commute).
+    Matrix products only, as :func:`expm_batch`; ``eye`` is the identity (d, d) if the caller
+    keeps one.
+    """
+    d = X.shape[0]
+    eye = np.eye(d) if eye is None else eye
+    norm = float(np.abs(X).sum(axis=0).max())
+    s = max(0, math.ceil(math.log2(norm))) if norm > 1.0 else 0
+    powers = np.empty((4, d, d))  # I, Z, Z², Z³
+    powers[0] = eye
+    Z = np.multiply(X, 0.5**s, out=powers[1])
+    Z2 = np.matmul(Z, Z, out=powers[2])
+    np.matmul(Z2, Z, out=powers[3])
+    Z4 = Z2 @ Z2
+    blocks = (_PHI1 @ powers.reshape(4, d * d)).reshape(4, d, d)
+    phi = blocks[2] + Z4 @ blocks[3]
+    phi = blocks[1] + Z4 @ phi
+    phi = blocks[0] + Z4 @ phi
+    E = eye + Z @ phi
+    for _ in range(s):
+        phi = 0.5 * (phi + phi @ E)
+        E = E @ E
+    return E, phi
 
 
 def zoh_affine(A: np.ndarray, B: np.ndarray, d: np.ndarray, Ts: float

@@ -13,7 +13,7 @@ import models
 from controllers import (LQR, ExtendedKalman, KalmanFilter, Sensor, lqr_gain, make_estimator,
                          simulate)
 from controllers.estimator import ACCELERATION_STD, MEASUREMENT_FLOOR, balancing
-from controllers.prediction import rk4_rollout
+from controllers.prediction import expm_phi1, rk4_rollout
 from models import ConfigError, TS
 from models.plant import Plant
 
@@ -115,6 +115,31 @@ def test_ekf_relinearizes_at_the_estimate_and_predicts_with_rk4():
 
 
 
+def test_the_exponential_and_phi1_are_the_blocks_of_the_block_exponential():
+    """expm_phi1(X) = (e^X, φ1(X)) with exp([[X, I], [0, 0]]) = [[e^X, φ1(X)], [0, I]]:
+    against scipy's block exponential from small norms to ones that need squaring, and from
+    first principles: φ1(x) = (e^x − 1)/x on a diagonal, the finite series of a nilpotent X."""
+    rng = np.random.default_rng(2)
+    for scale in (1e-3, 0.3, 1.0, 3.0, 40.0):
+        for d in (3, 8, 16):
+            X = rng.normal(size=(d, d)) * scale / math.sqrt(d)
+            E, phi = expm_phi1(X)
+            block = np.zeros((2 * d, 2 * d))
+            block[:d, :d], block[:d, d:] = X, np.eye(d)
+            ref = expm(block)
+            assert np.allclose(E, ref[:d, :d], rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+            assert np.allclose(phi, ref[:d, d:], rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+    a = np.array([-30.0, -1.0, 1e-9, 0.5, 2.0])
+    E, phi = expm_phi1(np.diag(a))
+    assert np.allclose(np.diag(E), np.exp(a), rtol=1e-14)
+    assert np.allclose(np.diag(phi), np.expm1(a) / a, rtol=1e-13)
+    N = np.triu(rng.normal(size=(4, 4)), 1)  # N⁴ = 0
+    E, phi = expm_phi1(N)
+    N2, N3 = N @ N, N @ N @ N
+    assert np.allclose(phi, np.eye(4) + N / 2 + N2 / 6 + N3 / 24, rtol=1e-14, atol=1e-15)
+    assert np.allclose(E, np.eye(4) + N + N2 / 2 + N3 / 6, rtol=1e-14, atol=1e-15)
+
+
 @pytest.mark.parametrize("name", models.NAMES)
 def test_the_ekf_balancing_is_exact_and_shrinks_the_norm(name):
     """R ⊙ (A Ts) = D⁻¹ (A Ts) D with D diagonal in powers of two (exact in floating point):
@@ -129,7 +154,8 @@ def test_the_ekf_balancing_is_exact_and_shrinks_the_norm(name):
     assert np.array_equal(X * R, np.diag(1 / d) @ X @ np.diag(d))
     if name.endswith("appendage"):  # the stiff appendage: balancing pays
         assert np.abs(X * R).sum(axis=0).max() < 0.3 * np.abs(X).sum(axis=0).max()
-    assert np.allclose(expm(X * R) * R.T, expm(X), rtol=1e-13, atol=1e-15)
+    E, _ = expm_phi1(X * R)
+    assert np.allclose(E * R.T, expm(X), rtol=1e-13, atol=1e-15)
 
 
 # -- what filtering buys -------------------------------------------------------------------
