@@ -48,7 +48,9 @@ TURBULENCE = {"kind": "turbulence", "axis": "x", "start": 0.0, "duration": 10.0,
 NOISE = {"position": 0.01, "angle_deg": 0.5}
 """Measurement noise std: 1 cm on positions, 0.5° on angles (rates exact)."""
 DURATION = 10.0
-REPEATS = 7
+REPEATS = 11
+"""(plain, realistic) pairs flown per vehicle: the median of 11 ratios stands while up to 5 pairs
+are hit by another process."""
 
 
 def scenarios(model_name: str) -> tuple[dict[str, Any], dict[str, Any]]:
