@@ -42,7 +42,7 @@ with them:
 * a new ``model`` carries the settings so far over to that vehicle by name
   (:func:`~workbench.engine.scenario.transfer`) before the step's own apply;
 * a change between the LQR family (lqr, clqr) and the MPC family drops the weights ``Q``
-  and ``R`` of the steps before (the families weigh differently scaled variables) unless
+  and ``R`` of the steps before (each family has the thesis' weights tuned for its own cost) unless
   the step gives its own;
 * a new ``planner.map`` forgets the start and goal of the map before, and a vehicle that
   does not fly maps of its dimension (the new map's own flies it).

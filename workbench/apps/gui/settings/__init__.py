@@ -206,8 +206,8 @@ class Settings:
                 self.reset_weights()
                 if custom:
                     warning = (f"weights reset to the {'MPC' if family[1] else 'LQR'} "
-                               "defaults: the two controller families weigh differently "
-                               "scaled variables")
+                               "defaults: each family has the thesis' weights tuned for its "
+                               "own cost")
         self.scenario[key] = value
         return warning
 
