@@ -190,7 +190,42 @@ def test_a_second_start_goes_straight_to_the_url(tmp_path):
     assert not warnings, "\n".join(warnings)
     _, second = _serve(start, cwd=tmp_path, env=env)
     assert "setting up .venv" not in second and "pip" not in second, second
-    # A changed pyproject.toml is installed again.
-    (clone / "pyproject.toml").write_text((clone / "pyproject.toml").read_text() + "\n")
-    _, third = _serve(start, cwd=tmp_path, env=env, timeout=600)
-    assert "setting up .venv" in third, third
+    # A changed pyproject.toml is installed again: test_setup_runs_pip_when_the_key_changes.
+
+
+STUB_PYTHON = """#!/bin/sh
+echo "$*" >> "$(dirname "$0")/../calls"
+"""
+"""A .venv/bin/python that records what it was asked to do (pip's arguments) and does nothing."""
+
+
+def test_setup_runs_pip_when_the_key_changes(tmp_path):
+    """scripts/venv.sh's ensure_venv, on a stub venv: pip runs for a venv never set up, not
+    again for the same pyproject.toml, Python and checkout, again for ".[test]" after "."
+    (and not for "." after ".[test]"), and again when pyproject.toml changes."""
+    (tmp_path / "scripts").mkdir()
+    shutil.copy(ROOT / "scripts" / "venv.sh", tmp_path / "scripts" / "venv.sh")
+    (tmp_path / "pyproject.toml").write_text("[project]\nname = 'x'\n")
+    bin_dir = tmp_path / ".venv" / "bin"
+    bin_dir.mkdir(parents=True)
+    for name in ("python", "workbench"):
+        (bin_dir / name).write_text(STUB_PYTHON)
+        (bin_dir / name).chmod(0o755)
+    calls = tmp_path / ".venv" / "calls"
+
+    def ensure(target: str) -> bool:
+        """Whether ensure_venv TARGET ran pip."""
+        before = calls.read_text() if calls.exists() else ""
+        proc = subprocess.run(["bash", "-c", f". scripts/venv.sh && ensure_venv '{target}'"],
+                              cwd=tmp_path, capture_output=True, text=True, timeout=60,
+                              env={"PATH": "/usr/bin:/bin"})
+        assert proc.returncode == 0, proc.stderr
+        ran = (calls.read_text() if calls.exists() else "") != before
+        assert ran == ("setting up .venv" in proc.stderr), proc.stderr
+        return ran
+
+    assert ensure(".") and "-m pip install -q -e ." in calls.read_text()
+    assert not ensure(".")
+    assert ensure(".[test]") and not ensure(".[test]") and not ensure(".")
+    (tmp_path / "pyproject.toml").write_text("[project]\nname = 'x'\nversion = '2'\n")
+    assert ensure(".") and not ensure(".")

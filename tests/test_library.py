@@ -255,17 +255,19 @@ def test_the_fast_unit_tests_run_alone():
     slow file, no test marked slow — and the kinds cover every collected test."""
     from conftest import KINDS
 
-    def collected(*args: str) -> list[str]:
+    def collected(*args: str) -> tuple[list[str], str]:
         proc = subprocess.run([sys.executable, "-m", "pytest", "--co", "-q", "-p",
                                "no:cacheprovider", *args], capture_output=True, text=True,
                               timeout=300, cwd=ROOT)
         assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-        return [line for line in proc.stdout.splitlines() if "::" in line]
+        lines = proc.stdout.splitlines()
+        return [line for line in lines if "::" in line], lines[-1]
 
-    unit = collected("-m", "unit")
+    unit, _ = collected("-m", "unit")
     heavy = {name for kind in ("browser", "install", "slow") for name in KINDS[kind]}
     assert unit and not {t.split("::")[0].rpartition("/")[2] for t in unit} & heavy
     assert "tests/test_mpc.py::test_ampc_reaches_target_from_30_degrees" not in unit  # marked
-    every = collected()
-    kinds = collected("-m", "unit or slow or browser or install")
-    assert sorted(every) == sorted(kinds) and len(every) > len(unit)
+    # Every test has a kind: selecting all four kinds deselects nothing.
+    every, summary = collected("-m", "unit or slow or browser or install")
+    assert "tests collected" in summary and "deselected" not in summary, summary
+    assert len(every) > len(unit) and set(unit) < set(every)

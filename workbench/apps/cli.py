@@ -68,7 +68,8 @@ drifted, a sweep is incomplete: the output says which); 130 interrupted. `workbe
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # python-control imports matplotlib
 # The engine's matrices are small (≤ 30×30, sparse QPs): BLAS threads only contend with
-# the other workers on a busy machine. Parallel work uses processes instead. Set before numpy is imported; an explicit user setting wins.
+# the other workers on a busy machine. Parallel work uses processes instead. Set before
+# numpy is imported; an explicit user setting wins.
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 

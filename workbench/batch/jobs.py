@@ -114,9 +114,9 @@ def _error_result(reason: str, start: float) -> dict[str, Any]:
             "violations": {}, "wall_time_s": time.perf_counter() - start}
 
 
-def figures(result: Mapping[str, Any], *, prefix: str = "",
-            groups: tuple[str, ...] = ("summary",)) -> dict[str, Any]:
-    """A :func:`run_scenario` result's figures by their flat names (the contract of sweep
+def flat_values(result: Mapping[str, Any], *, prefix: str = "",
+                groups: tuple[str, ...] = ("summary",)) -> dict[str, Any]:
+    """A :func:`run_scenario` result's numbers by their flat names (the contract of sweep
     columns and regression quantities): ``<prefix><state>.<metric>``, then
     ``<prefix><group>.<key>`` for each of ``groups``."""
     out: dict[str, Any] = {}

@@ -251,7 +251,7 @@ def load_golden(case: Case) -> dict[str, Any]:
 def quantities(result: Mapping[str, Any]) -> dict[str, Any]:
     """Every compared quantity of a result, by name: ``<state>.<metric>``,
     ``summary.<key>``, ``violations.<name>``."""
-    return batch.figures(result, groups=("summary", "violations"))
+    return batch.flat_values(result, groups=("summary", "violations"))
 
 
 def compare(golden: Mapping[str, Any], now: Mapping[str, Any], scenario: Mapping[str, Any],

@@ -366,14 +366,15 @@ def default_pool(processes: int | None = None) -> EnginePool:
         return _default
 
 
-def run(scenario: "Scenario | Mapping[str, Any]", *, cancel: threading.Event | None = None,
-        progress: Callable[[float], None] | None = None) -> "Result":
+def run_pooled(scenario: "Scenario | Mapping[str, Any]", *,
+               cancel: threading.Event | None = None,
+               progress: Callable[[float], None] | None = None) -> "Result":
     """:meth:`EnginePool.run` on :func:`default_pool`."""
     return default_pool().run(scenario, cancel=cancel, progress=progress)
 
 
 def close_default() -> None:
-    """Stop the default pool (a later :func:`run` starts a new one)."""
+    """Stop the default pool (a later :func:`run_pooled` starts a new one)."""
     global _default
     with _default_lock:
         pool, _default = _default, None

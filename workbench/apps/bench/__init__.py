@@ -1,6 +1,6 @@
 """``workbench bench``: speed figures, each against a baseline measured in the same run.
 
-Figures are medians of repeated runs (the machines are noisy); every group logs what it
+Measurements are medians of repeated runs (the machines are noisy); every group logs what it
 measured and returns flat ``name: number`` pairs for ``--json``.
 
 A figure a group could not measure (NaN, ±inf or None: a latency with no samples, a
@@ -35,9 +35,9 @@ from typing import Any, Callable, Iterable
 import models
 
 Log = Callable[[str], None] | None
-Figures = dict[str, float | None]
+Measurements = dict[str, float | None]
 
-GROUPS: dict[str, str | Callable[..., Figures]] = {
+GROUPS: dict[str, str | Callable[..., Measurements]] = {
     # "module:function", imported when the group runs: a module that fails to import fails
     # its group with the real cause instead of disappearing from the list.
     "models": "workbench.apps.bench.dynamics:bench_models",
@@ -114,7 +114,7 @@ NEEDS: dict[str, str] = {
     "sweep_runs_per_s.dask2": "distributed",  # a Dask LocalCluster
     "sweep_dask_vs_local.2": "distributed",
 }
-"""Figures that need an optional package (:data:`EXTRAS`): without it they are null."""
+"""Measurements that need an optional package (:data:`EXTRAS`): without it they are null."""
 
 ROOT = Path(__file__).resolve().parents[3]
 """The folder holding the ``workbench`` package: a checkout, or site-packages."""
@@ -129,7 +129,7 @@ def median_time(fn: Callable[[], object], repeats: int) -> float:
     return statistics.median(times)
 
 
-def group(name: str) -> Callable[..., Figures]:
+def group(name: str) -> Callable[..., Measurements]:
     """The function of benchmark group ``name``.
 
     Raises
@@ -208,7 +208,7 @@ def install_command(extra: str) -> str:
     return f"{python} -m pip install {target}"
 
 
-def missing_extras(figures: Figures) -> dict[str, dict[str, str]]:
+def missing_extras(figures: Measurements) -> dict[str, dict[str, str]]:
     """For every figure that was not measured (None) and needs an optional package that is
     not installed (:data:`NEEDS`): ``{figure: {"package", "extra", "install"}}``."""
     out: dict[str, dict[str, str]] = {}
@@ -249,7 +249,7 @@ def run_bench(*, quick: bool = False, only: Iterable[str] | None = None, log: Lo
         if slow:
             raise models.ConfigError("bench --quick", f"group {slow[0]!r} has no quick mode; "
                                      "run it without --quick")
-    out: Figures = {}
+    out: Measurements = {}
     if log:
         log(machine())
     for name, fn in functions.items():

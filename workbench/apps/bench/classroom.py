@@ -11,7 +11,7 @@ First alone, then with :data:`FOLLOWERS` more probe clients that tick **Follow p
 each follower must receive every result of the presenter (its run-weights note carries the
 presenter's weight), computed once on the server and handed to all of them.
 
-Figures
+Measurements
 -------
 ``presenter_latency_ms.0``, ``presenter_latency_ms.30``
     Median time from the presenter's change to its own result, with 0 and with 30

@@ -7,13 +7,13 @@ import numpy as np
 
 import models
 
-from . import Figures, Log, median_time
+from . import Measurements, Log, median_time
 
-def bench_models(*, quick: bool = False, log: Log = None) -> Figures:
+def bench_models(*, quick: bool = False, log: Log = None) -> Measurements:
     """Cost of one f(x, u) and one exact linearization per model; baseline: a central
     finite-difference Jacobian built from the same f (2(n+k) evaluations)."""
     repeats = 400 if quick else 2000
-    out: Figures = {}
+    out: Measurements = {}
     rng = np.random.default_rng(0)
     for name in models.NAMES:
         m = models.get(name)

@@ -39,7 +39,7 @@ from ...engine.closed_loop import setup
 from ...engine.scenario import Scenario
 from ..export import export_scenario
 from ..export.build import build, fly, missing_tools
-from . import Figures, Log
+from . import Measurements, Log
 from .mpc import BENCH_MODELS, SCENARIO
 
 CONTROLLERS = ("lqr", "mpc", "ampc")
@@ -96,7 +96,7 @@ def _c_flights(folder: Path, repeats: int) -> tuple[Any, dict[str, float]]:
 
 
 def bench_case(controller: str, model: str, *, duration: float, native: bool,
-               repeats: int = 3, log: Log = None) -> Figures:
+               repeats: int = 3, log: Log = None) -> Measurements:
     """The figures of one controller on one model (keys without the ``.<ctrl>.<model>``),
     each the median over ``repeats`` flights of a flight's median (the machines are noisy)."""
     scn = scenario(controller, model, duration)
@@ -105,7 +105,7 @@ def bench_case(controller: str, model: str, *, duration: float, native: bool,
         py_times, py_u, _ = python_flight(scn)
         medians.append(statistics.median(py_times) * 1e6)
     python_us = statistics.median(medians)
-    out: Figures = {}
+    out: Measurements = {}
     with tempfile.TemporaryDirectory(prefix="bench-export-") as tmp:
         folder = Path(tmp) / "export"
         export_scenario(scn, folder)
@@ -138,7 +138,7 @@ def bench_case(controller: str, model: str, *, duration: float, native: bool,
     return out
 
 
-def run(*, quick: bool = False, log: Log = None) -> Figures:
+def run(*, quick: bool = False, log: Log = None) -> Measurements:
     """Every controller of :data:`CONTROLLERS` on :data:`BENCH_MODELS` (the group's
     entry point); ``quick`` flies 3 s instead of 10 s and skips the native build."""
     keys = ["export_c_step_us", "export_python_step_us", "export_c_speedup_vs_python",
@@ -146,7 +146,7 @@ def run(*, quick: bool = False, log: Log = None) -> Figures:
     mpc_keys = ["export_c_model_us", "export_c_discretize_us", "export_c_update_us",
                 "export_c_solve_us", "export_c_native_step_us",
                 "export_c_native_speedup_vs_python"]
-    out: Figures = {}
+    out: Measurements = {}
     missing = missing_tools()
     if missing and log:
         log(f"export: {' and '.join(missing)} not found (Debian: apt-get install "
@@ -156,7 +156,7 @@ def run(*, quick: bool = False, log: Log = None) -> Figures:
             wanted = keys + (mpc_keys if controller != "lqr" else [])
             if quick:
                 wanted = [k for k in wanted if "native" not in k]
-            figures: Figures = dict.fromkeys(wanted, math.nan)
+            figures: Measurements = dict.fromkeys(wanted, math.nan)
             if not missing:
                 figures.update(bench_case(controller, model, duration=3.0 if quick else 10.0,
                                           native=not quick, repeats=1 if quick else 3,

@@ -6,7 +6,7 @@ port), with their elements on the shared GUI; a change is a slider's ``value`` b
 which runs the same callback a browser's change runs. Latency runs from that callback to
 the new plotly figure handed to viser (metrics table included), debounce included.
 
-Figures
+Measurements
 -------
 ``gui_latency_ms.lqr``
     Worst model's median, LQR, 10 s run of the browser's default scenario (θ(0) = 5°, 1 m

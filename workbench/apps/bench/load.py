@@ -11,7 +11,7 @@ recognised by the session's "run weights" note (``Panels.run_weights``), which c
 the weights the shown result was computed with; so every result received can be
 attributed to the session whose value it carries.
 
-Figures
+Measurements
 -------
 ``load_sessions``
     Concurrent sessions (8).

@@ -14,7 +14,7 @@ from models.plant import ODE_ATOL, ODE_RTOL
 from ...engine import defaults
 from ...engine.closed_loop import setup
 from ...engine.scenario import Scenario
-from . import Figures, Log, median_time
+from . import Measurements, Log, median_time
 
 LQR_SCENARIOS = {
     # The browser's default scenario flown for 20 s on the nonlinear plant: 5° body tilt,
@@ -37,7 +37,7 @@ def _weights_note(extra: dict) -> str:
     return "Q = diag(" + ", ".join(f"{v:g}" for v in w["Q"]) + ")"
 
 
-def bench_lqr(*, quick: bool = False, log: Log = None) -> Figures:
+def bench_lqr(*, quick: bool = False, log: Log = None) -> Measurements:
     """Real-time factor of a 20 s LQR run per model, and the same closed loop integrated
     the straightforward way: ``scipy.integrate.solve_ivp`` with the same integrator
     (LSODA) and tolerances (rtol 1e-8, atol 1e-9), sampled at the same times.
@@ -51,7 +51,7 @@ def bench_lqr(*, quick: bool = False, log: Log = None) -> Figures:
     from controllers import simulate
 
     repeats = 2 if quick else 5
-    out: Figures = {}
+    out: Measurements = {}
     duration = 20.0
     for name, extra in LQR_SCENARIOS.items():
         scn = Scenario.from_dict({"model": name, "duration": duration, **extra})

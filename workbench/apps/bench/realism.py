@@ -13,7 +13,7 @@ median leaves out the pairs a load spike hit in either run; the ratio of the fas
 each kind instead pairs runs from different moments, and swung widely on a busy machine
 (thesis-notes R18).
 
-Figures (``.<model>``):
+Measurements (``.<model>``):
 
 * ``realism_overhead.ampc`` — wall time of the realistic run over the plain one (goal ≤ 1.5,
   :data:`workbench.apps.bench.GOALS`);
@@ -39,7 +39,7 @@ from controllers import simulate
 
 from ...engine.closed_loop import _result, setup
 from ...engine.scenario import Scenario
-from . import Figures, Log
+from . import Measurements, Log
 from .mpc import BENCH_MODELS, SCENARIO
 
 TURBULENCE = {"kind": "turbulence", "axis": "x", "start": 0.0, "duration": 10.0,
@@ -106,10 +106,10 @@ def _fly(data: dict[str, Any], timed: bool = False):
     return wall, _result(s, sim, wall), (est.times if isinstance(est, _Timed) else [])
 
 
-def run(*, quick: bool = False, log: Log = None) -> Figures:
+def run(*, quick: bool = False, log: Log = None) -> Measurements:
     """The realism figures of every appendage vehicle (module doc); ``quick``: 1 pair."""
     repeats = 1 if quick else REPEATS
-    out: Figures = {}
+    out: Measurements = {}
     for name in BENCH_MODELS:
         plain, world = scenarios(name)
         walls: dict[str, list[float]] = {"plain": [], "world": []}

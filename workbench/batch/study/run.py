@@ -24,7 +24,7 @@ def flatten(result: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """``<prefix>status``, ``<prefix>reason``, ``<prefix><state>.<metric>`` and
     ``<prefix>summary.<key>`` of a result (the values of its JSON)."""
     return {f"{prefix}status": result["status"], f"{prefix}reason": result["reason"],
-            **batch.figures(result, prefix=prefix)}
+            **batch.flat_values(result, prefix=prefix)}
 
 
 def make_row(study: Study, point: Point, ours: Mapping[str, Any],
