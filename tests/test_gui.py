@@ -538,6 +538,46 @@ def test_serve_binds_localhost_and_reports_busy_port(capsys):
         start(port=70000)
 
 
+class _LockThatTells:
+    """The session's lock, telling when a thread other than its holder waits for it."""
+
+    def __init__(self, lock):
+        self.lock, self.waiting = lock, threading.Event()
+
+    def __enter__(self):
+        if not self.lock.acquire(blocking=False):
+            self.waiting.set()
+            self.lock.acquire()
+
+    def __exit__(self, *exc):
+        self.lock.release()
+
+
+def test_a_value_that_arrives_while_another_change_syncs_is_kept(session):
+    # A person moves Np just as the controller change before it puts every control at
+    # the settings: the new value must not be read back from a control that sync re-set.
+    assert session.change(lambda s: s.set_choice("controller", "mpc"))
+    session.wait_idle(30)
+    np_ = session.panels.vehicle.np_
+    before = session.settings.horizons()[0]
+    wanted = before + 7
+    tells = session.lock = _LockThatTells(session.lock)
+    with tells:  # the change under way
+        np_._impl.value = wanted  # what the incoming update writes, then its callback runs
+        event = type("Event", (), {"client": None, "target": np_, "client_id": None})()
+        callbacks = [threading.Thread(target=cb, args=(event,)) for cb in np_._impl.update_cb]
+        for t in callbacks:
+            t.start()
+        assert tells.waiting.wait(10), "the callback never asked for the session"
+        session.panels.sync(session.settings)  # the change's sync puts Np back
+        assert np_.value == before
+    for t in callbacks:
+        t.join(10)
+    session.wait_idle(30)
+    assert session.settings.horizons()[0] == wanted
+    assert np_.value == wanted  # the control shows what the settings hold
+
+
 @pytest.mark.parametrize("control, field", [("model", "model"), ("controller", "controller")])
 def test_unknown_dropdown_value_is_refused_by_name(session, control, field):
     # A browser can send any string for a dropdown; viser does not check it.

@@ -124,7 +124,9 @@ def test_tab_dropped_mid_run_frees_its_work_and_exported_settings_carry_on(serve
             return session.settings.scenario
         # a long run: adaptive MPC along the prediction, Np = 150, 60 s (about 13 s alone)
         for label, value, applied in (
-                ("controller", "A-MPC (LTV)", lambda: scn().get("controller") == "ampc_ltv"),
+                ("controller", "A-MPC (LTV)", lambda: scn().get("controller") == "ampc_ltv"
+                 # as a person would, move Np once the page shows it enabled
+                 and tab.find("Np (steps)").props.get("disabled") is False),
                 ("Np (steps)", 150, lambda: scn().get("mpc", {}).get("Np") == 150),
                 ("duration (s)", 60.0, lambda: scn().get("duration") == 60.0)):
             tab.set_value(label, value)  # one at a time, as a person would

@@ -107,7 +107,7 @@ def _cell_value(runner: Runner, scenario: dict, preset: str, metric: str
                 ) -> tuple[float | None, str]:
     """(value, failure reason) of one metric of one run under a preset."""
     try:
-        result = runner.run_pooled(deep_merge(scenario, {"preset": preset}))
+        result = runner.run(deep_merge(scenario, {"preset": preset}))
     except models.ConfigError as exc:
         return None, f"setup failed: {exc}"
     if result.status != "ok":
@@ -241,7 +241,7 @@ def _run_figure(exp: Experiment, runner: Runner) -> tuple[list[Cell], list, list
             results, labels = [], []
             for key in plot["cases"]:
                 try:
-                    res = runner.run_pooled(deep_merge(by_key[key]["scenario"], {"preset": preset}))
+                    res = runner.run(deep_merge(by_key[key]["scenario"], {"preset": preset}))
                 except models.ConfigError:
                     continue
                 results.append(res)

@@ -171,6 +171,9 @@ class Commands(Protocol):
         re-run (``rerun``), and redraw the controls: all of them re-created (``rebuild``),
         all values re-set (``resync``, or when needed), else the notes. True if applied."""
 
+    def resync(self) -> None:
+        """Put every control at the settings' values again (no re-run)."""
+
     def redraw(self) -> None:
         """Draw the results again (the plotted signals changed), without a re-run."""
 

@@ -121,10 +121,17 @@ class FeaturePanel:
         self._status(text, level=level)
 
     def _on(self, handle: Any, callback: Callable[[Any], Any]) -> None:
-        """``callback(event)`` on each change of ``handle`` by the user."""
+        """``callback(event)`` on each change of ``handle`` by the user, with
+        ``event.target.value`` the value as it arrived."""
         def cb(event: Any) -> None:
-            if not self._quiet.depth:
-                callback(event)
+            if self._quiet.depth:
+                return
+            arrived = Arrived(event)
+            callback(arrived)
+            # A change under way as this value arrived (its sync waits for no callback)
+            # may have put the control back before this one took the session's lock.
+            if handle.value != arrived.target.value:
+                self.cmd.resync()
         handle.on_update(cb)
 
     def _change(self, mutate: Mutation, **kw: Any) -> Callable[[Any], None]:
@@ -137,6 +144,25 @@ class FeaturePanel:
             h.remove()
         self._vehicle_handles.clear()
         self._built_for = settings.model
+
+
+class Arrived:
+    """A viser event whose ``target.value`` is the control's value when the event reached
+    the callback (the handle's own value may be re-set meanwhile by another thread)."""
+
+    def __init__(self, event: Any) -> None:
+        self.client = getattr(event, "client", None)
+        self.client_id = getattr(event, "client_id", None)
+        self.target = _ValueAsArrived(event.target)
+
+
+class _ValueAsArrived:
+    def __init__(self, handle: Any) -> None:
+        self._handle = handle
+        self.value = handle.value
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._handle, name)
 
 
 def put(handle: Any, value: Any) -> None:

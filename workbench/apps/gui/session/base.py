@@ -111,6 +111,10 @@ class SessionBase:
             self.panels.set_progress(None)
 
     # -- changing settings (any thread) ------------------------------------------------
+    def resync(self) -> None:
+        with self.lock:
+            self.panels.sync(self.settings)
+
     def change(self, mutate: Mutation, *, rerun: bool = True, rebuild: bool = False,
                resync: bool = False, notice: str = "") -> bool:
         """Apply ``mutate`` to the settings; on ConfigError restore them and say why.
