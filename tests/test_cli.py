@@ -35,8 +35,8 @@ def test_run_json_has_the_contract_keys():
     assert len(r["t"]) == len(r["states"]["x"]) == len(r["inputs"]["tau"])
     assert r["status"] == "ok"
     same = run(Scenario.from_file(SCENARIOS / "birotor_appendage_lqr.toml"))
-    # The CLI runs with one BLAS thread, this process with the machine's: the same run may
-    # differ in the last bits of a sum, never more.
+    # Two processes may differ in a sum's last bits (BLAS threads; SIMD reductions depend
+    # on how an array is aligned), amplified a little by the closed loop, never more.
     assert r["metrics"]["theta1"]["peak_min_deg"] == pytest.approx(
         same.metrics["theta1"]["peak_min_deg"], rel=1e-9, abs=1e-12)
     assert r["violations"] == pytest.approx(same.violations, rel=1e-9, abs=1e-12)

@@ -36,14 +36,28 @@ def _same(a: engine.Result, b: engine.Result) -> None:
     np.testing.assert_allclose(a.sim.t, b.sim.t, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.sim.x, b.sim.x, rtol=0, atol=1e-12)
     np.testing.assert_allclose(a.sim.u, b.sim.u, rtol=0, atol=1e-12)
-    assert a.metrics == b.metrics
-    assert a.summary == b.summary
+    # Two processes may differ in a sum's last bits (BLAS threads; SIMD reductions depend
+    # on how an array is aligned), amplified a little by the closed loop, never more.
+    _close(a.metrics, b.metrics)
+    _close(a.summary, b.summary)
     assert a.scenario.to_dict() == b.scenario.to_dict()
     assert (a.gain is None) == (b.gain is None)
     if a.gain is not None:
         np.testing.assert_allclose(a.gain, b.gain, rtol=0, atol=1e-12)
     assert a.model.name == b.model.name and dict(a.model.params) == dict(b.model.params)
     assert dict(a.model.design.params) == dict(b.model.design.params)
+
+
+def _close(a, b, path: str = "") -> None:
+    """Equal keys, equal non-numbers, numbers within 1e-9 relative (nested dicts)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), path
+        for k in a:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert a == pytest.approx(b, rel=1e-9, abs=1e-12, nan_ok=True), path
+    else:
+        assert a == b, path
 
 
 @pytest.mark.parametrize("scenario", [LQR, MPC], ids=["lqr", "mpc"])
@@ -53,8 +67,14 @@ def test_a_pool_run_equals_the_run_in_this_process(pool, scenario):
     here = engine.run(Scenario.from_dict(dict(scenario)))
     assert pool.remote_runs == before + 1, "the run did not go to a worker"
     _same(remote, here)
-    assert remote.to_dict()["states"] == here.to_dict()["states"]
-    assert remote.to_csv() == here.to_csv()
+    ours, theirs = remote.to_dict()["states"], here.to_dict()["states"]
+    assert list(ours) == list(theirs)
+    for name in ours:
+        np.testing.assert_allclose(ours[name], theirs[name], rtol=1e-9, atol=1e-12)
+    rows, rows_here = remote.to_csv().splitlines(), here.to_csv().splitlines()
+    assert rows[0] == rows_here[0] and len(rows) == len(rows_here)
+    np.testing.assert_allclose(np.loadtxt(rows[1:], delimiter=","),
+                               np.loadtxt(rows_here[1:], delimiter=","), rtol=1e-8, atol=1e-10)
     if scenario is MPC:
         assert set(remote.solver) == set(here.solver)
 
